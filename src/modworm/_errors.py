@@ -1,0 +1,66 @@
+"""Exceptions raised by modworm.
+
+User mistakes raise :class:`ModwormError` (a :class:`ValueError`) with a message that
+names the problem and the fix. Our own bugs raise :class:`ModwormInternalError`.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable
+
+__all__ = [
+    "ModwormError",
+    "ModwormInternalError",
+    "SimulationBlowUpError",
+    "UnknownNameError",
+    "closest_names",
+]
+
+
+class ModwormError(ValueError):
+    """Bad input from the user: the message says what is wrong and how to fix it."""
+
+
+class ModwormInternalError(RuntimeError):
+    """A bug in modworm itself (please report it)."""
+
+
+class UnknownNameError(ModwormError, KeyError):
+    """An unknown neuron/muscle/preset name; the message lists the closest valid names."""
+
+    def __str__(self) -> str:  # KeyError would otherwise repr() the message
+        return str(self.args[0]) if self.args else ""
+
+
+class SimulationBlowUpError(ModwormError):
+    """The integration produced non-finite or exploding values.
+
+    Attributes
+    ----------
+    time_s:
+        Simulated time (s) of the first grid step with a non-finite value.
+    where:
+        Which state variable(s) blew up (e.g. ``"V[AVAL]"``).
+    partial:
+        The result computed up to that time (an ``xarray.Dataset``), or ``None``.
+    saved_to:
+        Path where the partial result was saved, if any.
+    """
+
+    def __init__(self, message: str, *, time_s: float, where: str, partial=None, saved_to=None):
+        super().__init__(message)
+        self.time_s = time_s
+        self.where = where
+        self.partial = partial
+        self.saved_to = saved_to
+
+
+def closest_names(name: str, valid: Iterable[str], n: int = 5) -> list[str]:
+    """The valid names closest to ``name`` (case-insensitive), best first."""
+    valid = list(valid)
+    upper = {v.upper(): v for v in valid}
+    hits = difflib.get_close_matches(name.upper(), list(upper), n=n, cutoff=0.4)
+    if not hits:
+        hits = [u for u in upper if u.startswith(name.upper()[:2])][:n]
+    return [upper[h] for h in hits]

@@ -1,0 +1,39 @@
+"""Shared fixtures: float64 JAX, the reference folder, a private cache directory."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import jax
+import pytest
+
+jax.config.update("jax_enable_x64", True)
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+REFERENCE_DIR = REPO_ROOT.parent / "shared" / "reference"
+
+
+@pytest.fixture(scope="session")
+def reference_dir() -> Path:
+    """``../shared/reference`` beside the repository root; skip when it is absent."""
+    if not (REFERENCE_DIR / "README.md").exists():
+        pytest.skip(
+            f"reference data not found at {REFERENCE_DIR} (a fresh clone has no ../shared); "
+            "parity tests need it"
+        )
+    return REFERENCE_DIR
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _private_cache(tmp_path_factory):
+    """Keep the parsed-data cache of the test run out of the user's cache directory."""
+    import os
+
+    d = tmp_path_factory.mktemp("modworm-cache")
+    old = os.environ.get("MODWORM_CACHE_DIR")
+    os.environ["MODWORM_CACHE_DIR"] = str(d)
+    yield d
+    if old is None:
+        os.environ.pop("MODWORM_CACHE_DIR", None)
+    else:
+        os.environ["MODWORM_CACHE_DIR"] = old
