@@ -1,0 +1,190 @@
+"""SVD/PCA of neural activity (MODEL.md §9, SM §V)."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+import xarray as xr
+from numpy.typing import ArrayLike
+
+from modworm._errors import ModwormError
+from modworm.analysis._inputs import check_time, dataset_time
+
+__all__ = ["NeuralPCA", "neural_pca"]
+
+
+@dataclasses.dataclass(frozen=True)
+class NeuralPCA:
+    """Result of :func:`neural_pca`.
+
+    Attributes
+    ----------
+    singular_values:
+        :math:`\\sigma_k` of ΔV (mV·√samples), all modes, decreasing.
+    energies:
+        :math:`\\sigma_k^2 / \\sum_j \\sigma_j^2` (dimensionless, sums to 1).
+    modes:
+        (n_neurons, n_modes) neuron weights of the first modes (orthonormal columns,
+        dimensionless; each column's largest-magnitude entry is positive).
+    projections:
+        (T', n_modes) projections of ΔV on the modes over time (mV).
+    time_s:
+        (T',) times of the projections (s), after the discarded transient.
+    neuron_names:
+        Neuron names of the rows of :attr:`modes` (``None`` if not given).
+    top_neurons:
+        Per group label, the neurons with the largest :math:`|w_{i,1}|` (PC1 weight),
+        largest first (empty without names and groups).
+    """
+
+    singular_values: np.ndarray
+    energies: np.ndarray
+    modes: np.ndarray
+    projections: np.ndarray
+    time_s: np.ndarray
+    neuron_names: tuple[str, ...] | None
+    top_neurons: Mapping[str, tuple[str, ...]]
+
+
+def neural_pca(
+    V: ArrayLike | xr.Dataset,
+    Vth: ArrayLike | None = None,
+    t_s: ArrayLike | None = None,
+    *,
+    neuron_names: Sequence[str] | None = None,
+    groups: Sequence[str] | Mapping[str, str] | None = None,
+    discard_s: float = 1.0,
+    n_modes: int = 3,
+    n_top: int = 5,
+    center: bool = False,
+) -> NeuralPCA:
+    r"""SVD of the voltage displacement from rest, :math:`\Delta V = V - V_{th}`.
+
+    Parameters
+    ----------
+    V, Vth, t_s:
+        Voltages and resting potentials (time × neurons, mV) and frame times (s); or a
+        result Dataset with ``V``, ``Vth`` (dims ``time``, ``neuron``; neuron names from
+        the ``neuron`` coordinate, groups from a ``group`` coordinate if present).
+        ``Vth=None`` means ``V`` is already :math:`\Delta V`.
+    neuron_names:
+        Names of the n neurons (columns of V), for :attr:`NeuralPCA.top_neurons`.
+    groups:
+        The group of each neuron (``"sensory"``, ``"inter"``, ``"motor"``, …), as a
+        sequence aligned with the neurons or a name → group mapping.
+    discard_s:
+        Transient dropped from the start (s), default 1 (MODEL.md §2).
+    n_modes:
+        Modes whose weights and projections are returned (default 3).
+    n_top:
+        Neurons listed per group (default 5).
+    center:
+        Subtract each neuron's time mean before the SVD (classical PCA). Default
+        ``False``: the SVD of ΔV itself, as in the paper.
+
+    Returns
+    -------
+    NeuralPCA
+
+    Notes
+    -----
+    With :math:`X = \Delta V^\top` (neurons × time),
+    :math:`X = U \Sigma W^\top`; energy :math:`E_k = \sigma_k^2/\sum_j\sigma_j^2`,
+    projections :math:`p_k(t) = \sigma_k W_{tk} = (U^\top X)_{kt}`, weights
+    :math:`U_{ik}`.
+    """
+    owner = "neural_pca"
+    ds_groups = None
+    if isinstance(V, xr.Dataset):
+        ds = V
+        if Vth is not None or t_s is not None:
+            raise ModwormError(f"`{owner}`: give either a Dataset or the arrays, not both.")
+        for name in ("V", "Vth"):
+            if name not in ds.variables or set(ds[name].dims) != {"time", "neuron"}:
+                raise ModwormError(
+                    f"`{owner}`: the Dataset needs variable {name!r} with dims (time, neuron)."
+                )
+        v = np.asarray(ds["V"].transpose("time", "neuron").values, dtype=np.float64)
+        vth = np.asarray(ds["Vth"].transpose("time", "neuron").values, dtype=np.float64)
+        t = dataset_time(owner, ds)
+        if neuron_names is None and "neuron" in ds.coords:
+            neuron_names = [str(n) for n in ds["neuron"].values]
+        if "group" in ds.coords and ds["group"].dims == ("neuron",):
+            ds_groups = [str(g) for g in ds["group"].values]
+    else:
+        v = np.asarray(V, dtype=np.float64)
+        vth = np.zeros_like(v) if Vth is None else np.asarray(Vth, dtype=np.float64)
+        if v.ndim != 2 or vth.shape != v.shape:
+            raise ModwormError(
+                f"`{owner}`: V and Vth must both have shape (T, n_neurons) (time × neurons, mV);"
+                f" got {v.shape} and {vth.shape}."
+            )
+        if t_s is None:
+            raise ModwormError(f"`{owner}` needs the frame times `t_s` (s).")
+        t = t_s
+    t = check_time(owner, t, v.shape[0])
+    dv = v - vth
+    if not np.all(np.isfinite(dv)):
+        raise ModwormError(f"`{owner}`: ΔV has non-finite values; analyse the finite part.")
+    keep = t >= t[0] + float(discard_s) - 1e-9
+    if keep.sum() < 2:
+        raise ModwormError(
+            f"`{owner}`: after discarding {discard_s} s fewer than two frames remain."
+        )
+    x = dv[keep].T  # neurons × time
+    if center:
+        x = x - x.mean(axis=1, keepdims=True)
+    n = x.shape[0]
+    if not 1 <= n_modes <= min(x.shape):
+        raise ModwormError(
+            f"`{owner}.n_modes` must be between 1 and {min(x.shape)}; got {n_modes}."
+        )
+    u, sv, _ = np.linalg.svd(x, full_matrices=False)
+    total = float((sv**2).sum())
+    if total == 0:
+        raise ModwormError(f"`{owner}`: ΔV is zero everywhere; nothing to decompose.")
+    u = u[:, :n_modes]
+    idx = np.argmax(np.abs(u), axis=0)
+    u = u * np.sign(u[idx, np.arange(n_modes)])
+    proj = (u.T @ x).T
+
+    names = None if neuron_names is None else tuple(str(s) for s in neuron_names)
+    if names is not None and len(names) != n:
+        raise ModwormError(f"`{owner}.neuron_names` has {len(names)} names for {n} neurons.")
+    labels = _group_labels(owner, groups if groups is not None else ds_groups, names, n)
+    top: dict[str, tuple[str, ...]] = {}
+    if labels is not None and names is not None:
+        w1 = np.abs(u[:, 0])
+        for g in dict.fromkeys(labels):
+            members = [i for i in range(n) if labels[i] == g]
+            best = sorted(members, key=lambda i: -w1[i])[:n_top]
+            top[g] = tuple(names[i] for i in best)
+    return NeuralPCA(
+        singular_values=sv,
+        energies=sv**2 / total,
+        modes=u,
+        projections=proj,
+        time_s=t[keep],
+        neuron_names=names,
+        top_neurons=top,
+    )
+
+
+def _group_labels(owner, groups, names, n):
+    if groups is None:
+        return None
+    if isinstance(groups, Mapping):
+        if names is None:
+            raise ModwormError(f"`{owner}`: a name → group mapping needs `neuron_names`.")
+        missing = [nm for nm in names if nm not in groups]
+        if missing:
+            raise ModwormError(
+                f"`{owner}.groups` has no group for {len(missing)} neuron(s), e.g. {missing[:5]}."
+            )
+        return [str(groups[nm]) for nm in names]
+    labels = [str(g) for g in groups]
+    if len(labels) != n:
+        raise ModwormError(f"`{owner}.groups` has {len(labels)} labels for {n} neurons.")
+    return labels

@@ -1,0 +1,1 @@
+"""The body system (MODEL.md §5): provisional, being written."""

@@ -1,0 +1,255 @@
+"""Parameters of the body: rod geometry, rod material, surrounding fluid (MODEL.md §5).
+
+The body is the discrete viscoelastic rod of McMillen & Holmes (2006) in the
+dimensionless body units of the reference implementation (segment length 1, one body
+length = 20.4 units, time in s). Every parameter is an array field of a small
+immutable :class:`equinox.Module`, so a :class:`Body` can be ``jax.vmap``-ed over or
+differentiated with respect to any of them; changes are made by copying
+(:func:`equinox.tree_at`).
+
+Values are validated when a module is built from concrete numbers (not when JAX
+rebuilds it from traced values inside ``jit``/``vmap``): a bad value raises
+:class:`~modworm._errors.ModwormError` naming the parameter, the value and the fix.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import equinox as eqx
+import jax
+import numpy as np
+from jaxtyping import Array, Float
+
+from modworm._errors import ModwormError
+
+__all__ = ["N_JOINTS", "N_SEGMENTS", "Body", "Fluid", "RodGeometry", "RodMaterial"]
+
+#: Number of rigid segments of the reference rod (one per muscle row of the body wall).
+N_SEGMENTS = 24
+#: Number of joints between segments.
+N_JOINTS = N_SEGMENTS - 1
+
+#: Reference segment lengths (body units): 20 segments of 1 and 4 tail segments of 0.1.
+_DEFAULT_LENGTHS = (1.0,) * 20 + (0.1,) * 4
+_DEFAULT_RADIUS = 0.325
+
+
+def _is_traced(x: Any) -> bool:
+    return isinstance(x, jax.core.Tracer)
+
+
+def _to_array(x: Any) -> Any:
+    """Convert user input to a float64 NumPy array; traced JAX values pass through."""
+    if isinstance(x, jax.Array | jax.core.Tracer):
+        return x
+    return np.asarray(x, dtype=np.float64)
+
+
+def _concrete(x: Any) -> np.ndarray | None:
+    if _is_traced(x):
+        return None
+    try:
+        return np.asarray(x, dtype=np.float64)
+    except Exception:  # noqa: BLE001 - e.g. an abstract placeholder from eqx.filter_eval_shape
+        return None
+
+
+def _check(owner: str, name: str, value: Any, *, positive: bool, nonneg: bool = False,
+           shape: tuple[int, ...] | None = None, allow_scalar: bool = False,
+           fix: str = "") -> None:
+    """Validate one concrete parameter; tracers are not checked."""
+    v = _concrete(value)
+    if v is None:
+        return
+    if shape is not None and v.shape != shape and not (allow_scalar and v.shape == ()):
+        want = f"shape {shape}" + (" or a scalar" if allow_scalar else "")
+        raise ModwormError(
+            f"`{owner}.{name}` must have {want}; got shape {v.shape} ({v.size} values). "
+            f"{fix or 'Give one value per segment.'}"
+        )
+    if not np.all(np.isfinite(v)):
+        raise ModwormError(
+            f"`{owner}.{name}` must be finite; got {v.tolist()!r}. Replace NaN/inf values."
+        )
+    if positive and np.any(v <= 0):
+        raise ModwormError(
+            f"`{owner}.{name}` must be > 0; got {v.tolist()!r}. {fix or 'Use a positive value.'}"
+        )
+    if nonneg and np.any(v < 0):
+        raise ModwormError(
+            f"`{owner}.{name}` must be >= 0; got {v.tolist()!r}. "
+            f"{fix or 'Use zero or a positive value.'}"
+        )
+
+
+class RodGeometry(eqx.Module):
+    """Segment lengths and cross-section radii of the rod (MODEL.md §5).
+
+    Parameters
+    ----------
+    segment_lengths_bu:
+        Length ``h_i`` of each of the 24 segments, head first (body units). Default
+        ``(1 ×20, 0.1 ×4)`` as in the reference (body length 20.4).
+    radius_a_bu:
+        Radius ``a_i`` per segment (body units), used for the cross-section area
+        ``π a²``, the moment of area ``I = π a⁴/4``, the muscle lever arm ``w = a`` and
+        the fluid drag. A scalar is broadcast to all segments. Default 0.325.
+    radius_b_bu:
+        Radius ``b_i`` per segment (body units), used only by the internal damping
+        term ``2 b² δ (φ̇_{i+1} - φ̇_i)/h_i``. Default 0.325.
+
+    Notes
+    -----
+    Derived quantities (see :class:`RodMaterial`): segment mass ``m = ρ π a² h``,
+    moment of inertia ``J = ρ I h``.
+    """
+
+    segment_lengths_bu: Float[Array, "24"] = eqx.field(
+        converter=_to_array, default=_DEFAULT_LENGTHS
+    )
+    radius_a_bu: Float[Array, "24"] = eqx.field(converter=_to_array, default=_DEFAULT_RADIUS)
+    radius_b_bu: Float[Array, "24"] = eqx.field(converter=_to_array, default=_DEFAULT_RADIUS)
+
+    def __check_init__(self) -> None:
+        _check("RodGeometry", "segment_lengths_bu", self.segment_lengths_bu, positive=True,
+               shape=(N_SEGMENTS,),
+               fix=f"The rod has exactly {N_SEGMENTS} segments (one per muscle row), "
+                   "each of positive length, e.g. (1.0,)*20 + (0.1,)*4.")
+        _check("RodGeometry", "radius_a_bu", self.radius_a_bu, positive=True,
+               shape=(N_SEGMENTS,), allow_scalar=True)
+        _check("RodGeometry", "radius_b_bu", self.radius_b_bu, positive=True,
+               shape=(N_SEGMENTS,), allow_scalar=True)
+
+    @property
+    def body_length_bu(self) -> Float[Array, ""]:
+        """Total length of the rod (body units), 20.4 by default."""
+        return self.segment_lengths_bu.sum()
+
+
+class RodMaterial(eqx.Module):
+    """Material of the rod (MODEL.md §5), in the reference's model units.
+
+    Parameters
+    ----------
+    density:
+        Rod density ``ρ`` (model units), default 2.
+    youngs_modulus:
+        Young's modulus ``E`` (model units), default 6e5. Bending stiffness
+        ``EI = E π a⁴/4``; body stiffness ``v = a² E π / 8`` (used by the
+        muscle-to-curvature map).
+    curvature_scaling_dimless:
+        Factor ``s_κ`` on the muscle-induced preferred curvature, default 1.
+    curvature_forcing:
+        Additive preferred curvature ``κ⁰`` at the 23 joints (rad; scalar or 23
+        values), default 0. The preferred curvature is ``s_κ κ(F) + κ⁰``.
+    damping_delta:
+        Internal (dashpot) damping ``δ`` >= 0, default 0 (the reference: no internal
+        damping, hence persistent 10–13 Hz elastic jitter).
+    """
+
+    density: Float[Array, ""] = eqx.field(converter=_to_array, default=2.0)
+    youngs_modulus: Float[Array, ""] = eqx.field(converter=_to_array, default=6e5)
+    curvature_scaling_dimless: Float[Array, ""] = eqx.field(converter=_to_array, default=1.0)
+    curvature_forcing: Float[Array, "23"] = eqx.field(converter=_to_array, default=0.0)
+    damping_delta: Float[Array, ""] = eqx.field(converter=_to_array, default=0.0)
+
+    def __check_init__(self) -> None:
+        _check("RodMaterial", "density", self.density, positive=True, shape=())
+        _check("RodMaterial", "youngs_modulus", self.youngs_modulus, positive=True, shape=())
+        _check("RodMaterial", "curvature_scaling_dimless", self.curvature_scaling_dimless,
+               positive=False, shape=())
+        _check("RodMaterial", "curvature_forcing", self.curvature_forcing, positive=False,
+               shape=(N_JOINTS,), allow_scalar=True,
+               fix=f"Give a scalar or one value per joint ({N_JOINTS}).")
+        _check("RodMaterial", "damping_delta", self.damping_delta, positive=False, nonneg=True,
+               shape=())
+
+
+class Fluid(eqx.Module):
+    """The surrounding medium: resistive drag on each segment (MODEL.md §5).
+
+    Parameters
+    ----------
+    density:
+        Fluid density ``ρ_f`` (model units). Agar 2, water 1.4 (0.7 × agar, as in the
+        paper's fluid study).
+    viscosity:
+        Dynamic viscosity ``μ`` (model units; 0.01 ≙ 10 mPa·s). Agar 0.01, water 0.001.
+    drag_coefficient_normal_dimless:
+        Normal drag coefficient ``C_N``, default 2.
+
+    Notes
+    -----
+    With normal and tangential segment velocities ``v_n``, ``v_t`` and radius ``a``,
+
+    .. math::
+
+        F_N = a ρ_f C_N |v_n| v_n + \\sqrt{8 ρ_f a μ |v_n|}\\, v_n, \\qquad
+        F_T = 2.7 \\sqrt{2 ρ_f a μ |v_n|}\\, v_t
+
+    (the reference uses ``|v_n|`` in ``F_T``), per unit length.
+    """
+
+    density: Float[Array, ""] = eqx.field(converter=_to_array, default=2.0)
+    viscosity: Float[Array, ""] = eqx.field(converter=_to_array, default=0.01)
+    drag_coefficient_normal_dimless: Float[Array, ""] = eqx.field(
+        converter=_to_array, default=2.0
+    )
+
+    def __check_init__(self) -> None:
+        _check("Fluid", "density", self.density, positive=True, shape=(),
+               fix="Use e.g. Fluid.agar() (2) or Fluid.water() (1.4).")
+        _check("Fluid", "viscosity", self.viscosity, positive=True, shape=(),
+               fix="Use e.g. Fluid.agar() (0.01) or Fluid.water() (0.001).")
+        _check("Fluid", "drag_coefficient_normal_dimless", self.drag_coefficient_normal_dimless,
+               positive=False, nonneg=True, shape=())
+
+    @classmethod
+    def agar(cls) -> Fluid:
+        """The reference's agar-like medium: ``ρ_f = 2``, ``μ = 0.01``, ``C_N = 2``."""
+        return cls(density=2.0, viscosity=0.01, drag_coefficient_normal_dimless=2.0)
+
+    @classmethod
+    def water(cls) -> Fluid:
+        """Water-like medium of the paper's fluid study: ``μ`` 10× lower (0.001) and
+        ``ρ_f`` = 0.7 × agar (1.4), ``C_N = 2``."""
+        return cls(density=0.7 * 2.0, viscosity=0.001, drag_coefficient_normal_dimless=2.0)
+
+
+class Body(eqx.Module):
+    """The body system: a rod of :class:`RodGeometry` and :class:`RodMaterial` in a
+    :class:`Fluid` (MODEL.md §5, after McMillen & Holmes 2006).
+
+    State (52 values, see :func:`modworm.body.rhs`): ``(x1, y1, φ_1..φ_24, ẋ1, ẏ1,
+    φ̇_1..φ̇_24)``. Input: muscle forces (48 values, dorsal 24 then ventral 24).
+
+    References
+    ----------
+    McMillen T, Holmes P (2006). An elastic rod model for anguilliform swimming.
+    J. Math. Biol. 53:843–886. doi:10.1007/s00285-006-0036-8
+    """
+
+    geometry: RodGeometry = eqx.field(default_factory=RodGeometry)
+    material: RodMaterial = eqx.field(default_factory=RodMaterial)
+    fluid: Fluid = eqx.field(default_factory=Fluid.agar)
+
+    def __check_init__(self) -> None:
+        for name, typ in (("geometry", RodGeometry), ("material", RodMaterial),
+                          ("fluid", Fluid)):
+            if not isinstance(getattr(self, name), typ):
+                raise ModwormError(
+                    f"`Body.{name}` must be a {typ.__name__}; got "
+                    f"{type(getattr(self, name)).__name__}. Build it with "
+                    f"modworm.body.{typ.__name__}(...)."
+                )
+
+    @property
+    def n_segments(self) -> int:
+        """Number of segments (24)."""
+        return N_SEGMENTS
+
+    @property
+    def state_size(self) -> int:
+        """Length of the state vector, ``2 (N + 2)`` = 52."""
+        return 2 * (N_SEGMENTS + 2)

@@ -1,0 +1,75 @@
+"""Run a jitted scan in fixed-size chunks: progress, blow-up detection, partial results."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+__all__ = ["run_in_chunks", "first_nonfinite"]
+
+ProgressFn = Callable[[float, float], None]
+
+
+def first_nonfinite(arrays: dict[str, np.ndarray]) -> tuple[int, str] | None:
+    """Earliest (row, variable[column]) holding a non-finite or exploding value."""
+    best: tuple[int, str] | None = None
+    for name, a in arrays.items():
+        a = np.asarray(a)
+        bad = ~np.isfinite(a) | (np.abs(np.nan_to_num(a, nan=0.0)) > 1e12)
+        if bad.any():
+            rows = np.nonzero(bad.reshape(bad.shape[0], -1).any(axis=1))[0]
+            r = int(rows[0])
+            col = int(np.nonzero(bad[r].reshape(-1))[0][0]) if a.ndim > 1 else -1
+            label = f"{name}[{col}]" if col >= 0 else name
+            if best is None or r < best[0]:
+                best = (r, label)
+    return best
+
+
+def run_in_chunks(
+    chunk_fn: Callable,
+    carry,
+    n_steps: int,
+    chunk_len: int,
+    inputs_for: Callable[[int, int], object],
+    *,
+    dt_s: float,
+    progress: ProgressFn | None = None,
+    t_offset_steps: int = 0,
+    total_steps: int | None = None,
+):
+    """Call ``chunk_fn(carry, inputs) -> (carry, outputs_dict)`` over ``n_steps`` steps.
+
+    ``inputs_for(start, length)`` gives the inputs of grid steps ``start … start+length``
+    (the last chunk is padded to ``chunk_len`` so one compiled program serves all chunks).
+    Stops at the first chunk whose outputs contain a non-finite value and returns what
+    was computed up to the step before it, plus ``(row, variable)`` of the failure.
+
+    Returns
+    -------
+    carry, outputs (dict of arrays with ``n_steps`` rows or fewer), failure or None
+    """
+    pieces: dict[str, list[np.ndarray]] = {}
+    done = 0
+    failure = None
+    total = total_steps if total_steps is not None else n_steps
+    while done < n_steps:
+        length = min(chunk_len, n_steps - done)
+        new_carry, out = chunk_fn(carry, inputs_for(done, chunk_len))
+        out = {k: np.asarray(v)[:length] for k, v in out.items()}
+        bad = first_nonfinite(out)
+        if bad is not None:
+            row, label = bad
+            for k, v in out.items():
+                pieces.setdefault(k, []).append(v[:row])
+            failure = (done + row, label)
+            break
+        for k, v in out.items():
+            pieces.setdefault(k, []).append(v)
+        carry = new_carry
+        done += length
+        if progress is not None:
+            progress((t_offset_steps + done) * dt_s, total * dt_s)
+    outputs = {k: np.concatenate(v, axis=0) for k, v in pieces.items()}
+    return carry, outputs, failure

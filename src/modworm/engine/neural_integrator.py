@@ -1,0 +1,174 @@
+"""Integrator of the nervous system: staggered Crank–Nicolson with an exact activity update.
+
+Why this scheme (see ``docs/integrator.md`` for the measurements)
+-----------------------------------------------------------------
+The 558 equations of MODEL.md §2 are stiff only through the voltages: the gap-junction
+and synaptic conductances against a 1.5 pF capacitance give relaxation rates up to
+~1e4 s⁻¹, while the synaptic activities ``s`` change at a few s⁻¹. Three facts are
+used:
+
+1. *Given s, every current is linear in V*: ``I = K V + g(s) ∘ V - j(s)`` with a
+   constant symmetric ``K`` (leak + gap Laplacian) and a diagonal ``g(s)``.
+2. *Given V, Eq. 4 is linear in s*, so ``s`` can be advanced exactly over a step.
+3. ``s`` is slow: it can live on a grid staggered by half a step (as NEURON does for
+   gating variables), which makes the coupling second-order accurate.
+
+One step of size ``h`` from ``t_n`` (``s`` known at ``t_n + h/2``):
+
+* **V** — Crank–Nicolson with ``s`` frozen at the midpoint::
+
+      (2C/h + K + diag g) V_{n+1} = (2C/h - K - diag g) V_n - 2 (K + diag g) V_E
+                                    + 2 j + I_ext(t_n) + I_ext(t_{n+1})
+
+  The matrix is symmetric positive definite and differs from the constant
+  ``P = 2C/h + K + diag g(s_eq)`` only on its diagonal, so it is solved by the
+  fixed-point iteration ``V ← P⁻¹ (rhs - (g - g_eq) ∘ V)`` (contraction < 1 because
+  ``0 ≤ s ≤ a_r/(a_r + a_d)``) — one dense mat-vec per iteration with a ``P⁻¹``
+  computed once per simulation, instead of a factorisation per step.
+* **s** — exact exponential update of Eq. 4 over ``[t_n + h/2, t_{n+1} + h/2]`` with
+  ``V_{n+1}`` held (midpoint rule).
+
+The scheme is A-stable and second-order; the linear solve is wrapped in
+``jax.lax.custom_linear_solve`` so gradients flow through it (implicit differentiation).
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+from modworm._errors import ModwormError
+
+__all__ = ["CrankNicolsonStaggered", "NeuralOperators"]
+
+
+class NeuralOperators(eqx.Module):
+    """Matrices computed once per simulation (depend on the system and the step)."""
+
+    two_c_over_h: Float[Array, " n"]
+    K: Float[Array, "n n"]
+    j0: Float[Array, " n"]
+    g_rest: Float[Array, " n"]
+    P_inv: Float[Array, "n n"]
+    R_inv: Float[Array, "n n"]
+    Vth_base: Float[Array, " n"]
+    terms: eqx.Module
+    h: float
+
+
+class CrankNicolsonStaggered(eqx.Module):
+    """Second-order, A-stable integrator of the nervous system (see module docstring).
+
+    Parameters
+    ----------
+    substeps:
+        Integration steps per grid step (default 2: h = 5 ms on the 10 ms grid).
+    rtol, atol_mV:
+        Convergence of the linear fixed-point iteration: stop when the last correction
+        is below ``rtol · |V_{n+1} - V_n| + atol_mV`` (max norm).
+    max_iter:
+        Upper bound on fixed-point iterations per step.
+    """
+
+    substeps: int = eqx.field(static=True, default=2)
+    rtol: float = eqx.field(static=True, default=1e-6)
+    atol_mV: float = eqx.field(static=True, default=1e-9)
+    max_iter: int = eqx.field(static=True, default=100)
+
+    def __check_init__(self):
+        if not isinstance(self.substeps, int) or self.substeps < 1:
+            raise ModwormError(
+                f"CrankNicolsonStaggered.substeps must be an integer >= 1; got {self.substeps!r}."
+            )
+        if self.max_iter < 1:
+            raise ModwormError(f"CrankNicolsonStaggered.max_iter must be >= 1; got {self.max_iter!r}.")
+
+    def order(self) -> int:
+        """Order of accuracy (for convergence tests)."""
+        return 2
+
+    # --------------------------------------------------------------- set-up
+    def prepare(self, system, dt_s: float) -> NeuralOperators:
+        """Precompute the operators for grid step ``dt_s``."""
+        h = dt_s / self.substeps
+        n = system.n
+        tc = 2.0 * system.capacitance_nF / h
+        K = system.coupling_matrix_nS()
+        terms = system.synapse.prepare()
+        g_rest, _ = terms(system.synapse.resting_activity())
+        P = jnp.diag(tc + g_rest) + K
+        eye = jnp.eye(n)
+        P_inv = jax.scipy.linalg.cho_solve(jax.scipy.linalg.cho_factor(P), eye)
+        P_inv = 0.5 * (P_inv + P_inv.T)
+        R = system.resting_matrix_nS()
+        R_inv = jnp.linalg.solve(R, eye)
+        _, b = system.synapse.resting_terms()
+        j0 = system.constant_offset_pA()
+        Vth_base = R_inv @ (j0 + b)
+        return NeuralOperators(tc, K, j0, g_rest, P_inv, R_inv, Vth_base, terms, h)
+
+    def resting_potential(self, ops: NeuralOperators, I_ext_pA):
+        """``Vth`` for the input ``I_ext_pA`` (one mat-vec with the precomputed inverse)."""
+        return ops.Vth_base + ops.R_inv @ I_ext_pA
+
+    # --------------------------------------------------------------- steps
+    def init(self, system, ops: NeuralOperators, V0, s0, I0, V_E0=0.0):
+        """Integrator state ``(V, s_half)``: ``s`` is moved half a step ahead."""
+        Vth0 = self.resting_potential(ops, I0)
+        s_half = system.synapse.advance_activity(s0, V0 + V_E0 - Vth0, 0.5 * ops.h)
+        return (V0, s_half)
+
+    def _solve(self, ops: NeuralOperators, g, rhs, x0):
+        dg = g - ops.g_rest
+        tc, K, P_inv = ops.two_c_over_h, ops.K, ops.P_inv
+
+        def matvec(x):
+            return tc * x + K @ x + g * x
+
+        def fixed_point(b, start):
+            def body(carry):
+                x, _, k = carry
+                x_new = P_inv @ (b - dg * x)
+                return x_new, jnp.max(jnp.abs(x_new - x)), k + 1
+
+            def cond(carry):
+                x, delta, k = carry
+                scale = jnp.max(jnp.abs(x - start))
+                return (delta > self.rtol * scale + self.atol_mV) & (k < self.max_iter)
+
+            x1 = P_inv @ (b - dg * start)
+            x, _, _ = jax.lax.while_loop(cond, body, (x1, jnp.inf, 1))
+            return x
+
+        def solve(_mv, b):
+            return fixed_point(b, x0)
+
+        def transpose_solve(_mv, b):
+            return fixed_point(b, P_inv @ b)
+
+        return jax.lax.custom_linear_solve(matvec, rhs, solve, transpose_solve)
+
+    def step(self, system, ops: NeuralOperators, state, I_a, I_b, Vth_a, Vth_b, V_E=0.0):
+        """Advance one grid step; inputs are the currents/resting potentials at both ends.
+
+        Returns the new state and ``(V, s)`` at the end of the grid step.
+        """
+        V, s_half = state
+        ns = self.substeps
+        s_grid = s_half
+        for m in range(ns):
+            f0, f1 = m / ns, (m + 1) / ns
+            I0 = I_a + f0 * (I_b - I_a)
+            I1 = I_a + f1 * (I_b - I_a)
+            Vth1 = Vth_a + f1 * (Vth_b - Vth_a)
+            g_syn, j_syn = ops.terms(s_half)
+            g = g_syn
+            GV = ops.K @ (V + 2.0 * V_E) + g * (V + 2.0 * V_E)
+            rhs = ops.two_c_over_h * V - GV + 2.0 * (ops.j0 + j_syn) + I0 + I1
+            V = self._solve(ops, g, rhs, V)
+            s_prev = s_half
+            s_half = system.synapse.advance_activity(s_half, V + V_E - Vth1, ops.h)
+            s_grid = 0.5 * (s_prev + s_half)
+        return (V, s_half), (V, s_grid)

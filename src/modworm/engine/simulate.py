@@ -1,0 +1,249 @@
+"""Simulation of the nervous system alone: one jitted ``lax.scan`` over grid steps."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from pathlib import Path
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import xarray as xr
+
+from modworm._errors import ModwormError, SimulationBlowUpError
+from modworm._jax import ensure_x64
+from modworm.engine._chunks import run_in_chunks
+from modworm.engine._grid import check_finite_array, random_initial_state, stimulus_grid, time_grid
+from modworm.engine.neural_integrator import CrankNicolsonStaggered
+from modworm.engine.result import neural_dataset, save_dataset
+
+__all__ = ["simulate_neural", "load_initial_state", "STARTUP_S"]
+
+log = logging.getLogger(__name__)
+
+#: Length (s) of the start-up phase integrated with finer steps: V travels from ~0 to
+#: the network's operating point (thousands of mV for stimulated neurons) within it.
+STARTUP_S = 0.2
+#: Substeps per grid step during the start-up phase.
+STARTUP_SUBSTEPS = 16
+
+
+def load_initial_state(path: str | Path, neurons) -> tuple[np.ndarray, np.ndarray]:
+    """Read ``V0``, ``s0`` from an initial-state ``.npz`` (``neurons``, ``V0``, ``s0``).
+
+    Neurons are matched by name (``VB1`` ≡ ``VB01``); neurons of the system missing from
+    the file are an error, extra arrays in the file are ignored.
+    """
+    from modworm.io import load_npz
+
+    z = load_npz(path, what="initial-state file", required=("neurons", "V0", "s0"))
+    names = [str(x) for x in np.asarray(z["neurons"]).reshape(-1)]
+    V0 = np.asarray(z["V0"], dtype=float).reshape(-1)
+    s0 = np.asarray(z["s0"], dtype=float).reshape(-1)
+    if V0.shape != (len(names),) or s0.shape != (len(names),):
+        raise ModwormError(
+            f"initial-state file {str(path)!r}: V0 and s0 must have one value per neuron, "
+            f"shape ({len(names)},); got V0 {V0.shape}, s0 {s0.shape}."
+        )
+    check_finite_array(V0, f"V0 in {path}")
+    check_finite_array(s0, f"s0 in {path}")
+    from modworm.anatomy import two_digit_name
+
+    pos = {two_digit_name(nm): i for i, nm in enumerate(names)}
+    missing = [nm for nm in neurons if two_digit_name(nm) not in pos]
+    if missing:
+        raise ModwormError(
+            f"initial-state file {str(path)!r} lacks {len(missing)} neuron(s) of the model, e.g. "
+            f"{missing[:5]}; it must list every neuron in 'neurons'."
+        )
+    order = np.array([pos[two_digit_name(nm)] for nm in neurons])
+    return V0[order], s0[order]
+
+
+@eqx.filter_jit
+def _neural_chunk(integrator, system, ops, carry, I_rows, V_E):
+    """Advance ``len(I_rows) - 1`` grid steps. ``I_rows[k]`` is the input at step start+k."""
+
+    def body(state, k):
+        I_a, I_b = I_rows[k], I_rows[k + 1]
+        Vth_a = integrator.resting_potential(ops, I_a)
+        Vth_b = integrator.resting_potential(ops, I_b)
+        state, (V, s) = integrator.step(system, ops, state, I_a, I_b, Vth_a, Vth_b, V_E)
+        return state, {"V": V, "s": s, "Vth": Vth_b}
+
+    return jax.lax.scan(body, carry, jnp.arange(I_rows.shape[0] - 1))
+
+
+@eqx.filter_jit
+def _prepare(integrator, system, dt_s):
+    return integrator.prepare(system, dt_s)
+
+
+def simulate_neural(
+    system,
+    *,
+    duration_s: float,
+    dt_s: float = 0.01,
+    stimulus=None,
+    V0: np.ndarray | None = None,
+    s0: np.ndarray | None = None,
+    seed: int = 0,
+    integrator: CrankNicolsonStaggered | None = None,
+    startup_s: float = STARTUP_S,
+    chunk_s: float = 1.0,
+    progress: Callable[[float, float], None] | None = None,
+    blowup_path: str | Path | None = None,
+    throw: bool = True,
+) -> xr.Dataset:
+    """Simulate the nervous system and return ``V``, ``s``, ``Vth`` on the time grid.
+
+    Main arguments
+    --------------
+    system:
+        A :class:`~modworm.neural.NervousSystem`.
+    duration_s, dt_s:
+        Length of the run and grid step (s); outputs at ``k·dt_s``, k = 0 … T-1.
+    stimulus:
+        ``None``, ``{neuron: pA}``, a :mod:`modworm.stimulus` protocol, or a (T, n) array.
+    V0, s0:
+        Initial state; default: random ``1e-4·N(0, 0.94²)`` from ``seed`` (MODEL.md §2).
+
+    Other arguments
+    ---------------
+    integrator:
+        Default :class:`CrankNicolsonStaggered` (h = dt/2); the first ``startup_s`` seconds
+        use 16 substeps per grid step (the initial transient is violent).
+    chunk_s:
+        Simulated seconds per compiled chunk (progress and blow-up checks between chunks).
+    progress:
+        Called as ``progress(done_s, total_s)`` after each chunk.
+    blowup_path:
+        Where to save the partial result if the run blows up.
+    throw:
+        If False, a blow-up returns the partial dataset with ``attrs['status']`` set
+        instead of raising :class:`~modworm._errors.SimulationBlowUpError`.
+    """
+    ensure_x64()
+    integrator = integrator or CrankNicolsonStaggered()
+    t = time_grid(duration_s, dt_s)
+    T, n = len(t), system.n
+    I = stimulus_grid(stimulus, system.neurons, t)
+    if V0 is None or s0 is None:
+        rV, rs = random_initial_state(n, seed)
+        V0 = rV if V0 is None else V0
+        s0 = rs if s0 is None else s0
+    V0 = check_finite_array(np.asarray(V0, float).reshape(-1), "V0")
+    s0 = check_finite_array(np.asarray(s0, float).reshape(-1), "s0")
+    if V0.shape != (n,) or s0.shape != (n,):
+        raise ModwormError(f"V0 and s0 must have shape ({n},); got {V0.shape} and {s0.shape}.")
+
+    I_j = jnp.asarray(I)
+    n_startup = min(int(round(startup_s / dt_s)), T - 1) if startup_s > 0 else 0
+    fine = CrankNicolsonStaggered(
+        substeps=max(STARTUP_SUBSTEPS, integrator.substeps),
+        rtol=integrator.rtol,
+        atol_mV=integrator.atol_mV,
+        max_iter=integrator.max_iter,
+    )
+    ops = _prepare(integrator, system, dt_s)
+    V_E = jnp.zeros(n)
+    outputs: dict[str, list[np.ndarray]] = {"V": [V0[None]], "s": [s0[None]]}
+    Vth0 = np.asarray(integrator.resting_potential(ops, I_j[0]))
+    outputs["Vth"] = [Vth0[None]]
+    done = 0
+    failure = None
+    carry_V, carry_s = jnp.asarray(V0), jnp.asarray(s0)
+
+    def rows(start: int, length: int):
+        idx = np.minimum(np.arange(start, start + length + 1), T - 1)
+        return I_j[idx]
+
+    if n_startup > 0:
+        fops = _prepare(fine, system, dt_s)
+        carry = fine.init(system, fops, carry_V, carry_s, I_j[0])
+        carry, out = _neural_chunk(fine, system, fops, carry, rows(0, n_startup), V_E)
+        out = {k: np.asarray(v) for k, v in out.items()}
+        from modworm.engine._chunks import first_nonfinite
+
+        bad = first_nonfinite(out)
+        if bad is not None:
+            failure = bad
+            for k, v in out.items():
+                outputs[k].append(v[: bad[0]])
+        else:
+            for k, v in out.items():
+                outputs[k].append(v)
+            done = n_startup
+            carry_V = carry[0]
+            carry_s = jnp.asarray(out["s"][-1])
+            if progress is not None:
+                progress(done * dt_s, (T - 1) * dt_s)
+
+    if failure is None and done < T - 1:
+        carry = integrator.init(system, ops, carry_V, carry_s, I_j[done])
+        chunk_len = max(1, int(round(chunk_s / dt_s)))
+
+        def chunk_fn(c, I_rows):
+            return _neural_chunk(integrator, system, ops, c, I_rows, V_E)
+
+        _, out, fail = run_in_chunks(
+            chunk_fn,
+            carry,
+            T - 1 - done,
+            chunk_len,
+            lambda start, length: rows(done + start, length),
+            dt_s=dt_s,
+            progress=progress,
+            t_offset_steps=done,
+            total_steps=T - 1,
+        )
+        for k, v in out.items():
+            outputs[k].append(v)
+        if fail is not None:
+            failure = (done + fail[0], fail[1])
+
+    arrays = {k: np.concatenate(v, axis=0) for k, v in outputs.items()}
+    T_done = arrays["V"].shape[0]
+    config = {
+        "kind": "neural",
+        "system": system.config,
+        "integrator": {
+            "name": type(integrator).__name__,
+            "substeps": integrator.substeps,
+            "startup_s": startup_s,
+            "startup_substeps": fine.substeps,
+            "rtol": integrator.rtol,
+        },
+        "duration_s": duration_s,
+        "dt_s": dt_s,
+        "seed": seed,
+    }
+    status = "success"
+    if failure is not None:
+        row, label = failure
+        var, _, col = label.partition("[")
+        where = label
+        if col:
+            where = f"{var}[{system.neurons[int(col.rstrip(']'))]}]"
+        time_s = float(t[min(row + 1, T - 1)])
+        status = f"blew up at t = {time_s:.4f} s in {where}"
+    ds = neural_dataset(
+        t[:T_done], system.neurons, arrays["V"], arrays["s"], arrays["Vth"],
+        I_ext=I[:T_done], config=config, status=status,
+    )
+    if failure is not None:
+        saved = None
+        if blowup_path is not None:
+            saved = save_dataset(ds, blowup_path)
+        msg = (
+            f"the simulation became non-finite at t = {time_s:.4f} s in {where}; "
+            f"{T_done} grid steps (up to t = {t[T_done - 1]:.4f} s) were computed"
+            + (f" and saved to {str(saved)!r}" if saved else "")
+            + ". Check the stimulus amplitudes and parameters, or use a smaller dt."
+        )
+        if throw:
+            raise SimulationBlowUpError(msg, time_s=time_s, where=where, partial=ds, saved_to=saved)
+        log.warning(msg)
+    return ds

@@ -1,0 +1,21 @@
+"""Pictures of modworm results: rasters, kymograph, trajectory and animations.
+
+Every function takes the ``xarray.Dataset`` of a run and an output path, writes the
+file atomically (a crash never leaves a truncated file under the final name) and
+returns the path written. Rendering uses Matplotlib's Agg canvas directly, never
+pyplot's global state, so it works headless and has no side effects at import.
+
+* :func:`raster` — ΔV = V − Vth of the neurons against time (paper Fig. 3 style).
+* :func:`muscle_raster` — dorsal and ventral muscle forces against time.
+* :func:`kymograph` — body curvature φ_{k+1} − φ_k (head → tail) against time.
+* :func:`trajectory` — centre-of-mass path with body postures along it.
+* :func:`animate` — MP4/GIF video of the crawling body.
+"""
+
+from modworm.plot._animate import animate, frame_count
+from modworm.plot._kymograph import kymograph
+from modworm.plot._muscle_raster import muscle_raster
+from modworm.plot._raster import raster
+from modworm.plot._trajectory import trajectory
+
+__all__ = ["animate", "frame_count", "kymograph", "muscle_raster", "raster", "trajectory"]
