@@ -42,10 +42,12 @@ def closed_loop_dataset(duration_s: float = 2.0, *, stimulus: bool = True) -> xr
     h = SEGMENT_LENGTHS
     x1 = -0.3 * 20.4 * t / 14 * 4  # about 0.3 body lengths/s
     # body points as the reference computes them (MODEL.md §5)
-    cx = np.cumsum(np.c_[np.zeros(t.size), (h[1:] / 2) * (np.cos(phi[:, :-1]) + np.cos(phi[:, 1:]))],
-                   axis=1)
-    cy = np.cumsum(np.c_[np.zeros(t.size), (h[1:] / 2) * (np.sin(phi[:, :-1]) + np.sin(phi[:, 1:]))],
-                   axis=1)
+    cx = np.cumsum(
+        np.c_[np.zeros(t.size), (h[1:] / 2) * (np.cos(phi[:, :-1]) + np.cos(phi[:, 1:]))], axis=1
+    )
+    cy = np.cumsum(
+        np.c_[np.zeros(t.size), (h[1:] / 2) * (np.sin(phi[:, :-1]) + np.sin(phi[:, 1:]))], axis=1
+    )
     x = x1[:, None] + cx - (h / 2) * np.cos(phi)
     y = cy - (h / 2) * np.sin(phi)
     q = np.linspace(0, 23, 192)

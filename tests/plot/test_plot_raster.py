@@ -27,8 +27,14 @@ def test_raster_writes_png_of_the_requested_size(neural_ds, tmp_path):
 
 def test_raster_subset_window_and_clip(neural_ds, tmp_path):
     out = raster(
-        neural_ds, str(tmp_path / "r.png"), neurons=["N03", "inter"], t_min_s=1.0,
-        t_max_s=2.5, clip_mV=3.0, figsize=(5, 3), dpi=40,
+        neural_ds,
+        str(tmp_path / "r.png"),
+        neurons=["N03", "inter"],
+        t_min_s=1.0,
+        t_max_s=2.5,
+        clip_mV=3.0,
+        figsize=(5, 3),
+        dpi=40,
     )
     assert _png_shape(out)[:2] == (120, 200)
 

@@ -18,7 +18,9 @@ def time_grid(duration_s: float, dt_s: float) -> np.ndarray:
         if not isinstance(v, int | float) or not math.isfinite(v):
             raise ModwormError(f"{name} must be a finite number of seconds; got {v!r}.")
         if v <= 0:
-            raise ModwormError(f"{name} must be > 0 seconds; got {v!r}. Give a positive value, e.g. 5.")
+            raise ModwormError(
+                f"{name} must be > 0 seconds; got {v!r}. Give a positive value, e.g. 5."
+            )
     steps = duration_s / dt_s
     T = int(round(steps))
     if T < 2:
@@ -71,8 +73,10 @@ def stimulus_grid(stimulus, neurons: Sequence[str], t: np.ndarray) -> np.ndarray
     T, n = len(t), len(neurons)
     if stimulus is None:
         return np.zeros((T, n))
-    if isinstance(stimulus, np.ndarray) or hasattr(stimulus, "__array__") and not hasattr(
-        stimulus, "neurons"
+    if (
+        isinstance(stimulus, np.ndarray)
+        or hasattr(stimulus, "__array__")
+        and not hasattr(stimulus, "neurons")
     ):
         arr = np.asarray(stimulus, dtype=float)
         if arr.shape != (T, n):

@@ -83,7 +83,9 @@ class CrankNicolsonStaggered(eqx.Module):
                 f"CrankNicolsonStaggered.substeps must be an integer >= 1; got {self.substeps!r}."
             )
         if self.max_iter < 1:
-            raise ModwormError(f"CrankNicolsonStaggered.max_iter must be >= 1; got {self.max_iter!r}.")
+            raise ModwormError(
+                f"CrankNicolsonStaggered.max_iter must be >= 1; got {self.max_iter!r}."
+            )
 
     def order(self) -> int:
         """Order of accuracy (for convergence tests)."""
@@ -115,60 +117,72 @@ class CrankNicolsonStaggered(eqx.Module):
 
     # --------------------------------------------------------------- steps
     def init(self, system, ops: NeuralOperators, V0, s0, I0, V_E0=0.0):
-        """Integrator state ``(V, s_half)``: ``s`` is moved half a step ahead."""
+        """Integrator state ``(V, V_prev, s_half)``: ``s`` is moved half a step ahead.
+
+        ``V_prev`` (the voltage one step earlier, here ``V0``) only seeds the initial
+        guess of the linear solve by extrapolation.
+        """
         Vth0 = self.resting_potential(ops, I0)
         s_half = system.synapse.advance_activity(s0, V0 + V_E0 - Vth0, 0.5 * ops.h)
-        return (V0, s_half)
+        return (V0, V0, s_half)
 
-    def _solve(self, ops: NeuralOperators, g, rhs, x0):
+    def _solve(self, ops: NeuralOperators, g, rhs, y0, scale):
+        """Solve ``(2C/h + K + diag g) y = rhs`` by the preconditioned fixed point."""
         dg = g - ops.g_rest
         tc, K, P_inv = ops.two_c_over_h, ops.K, ops.P_inv
 
         def matvec(x):
             return tc * x + K @ x + g * x
 
-        def fixed_point(b, start):
+        def fixed_point(b, start, tol):
             def body(carry):
                 x, _, k = carry
                 x_new = P_inv @ (b - dg * x)
                 return x_new, jnp.max(jnp.abs(x_new - x)), k + 1
 
             def cond(carry):
-                x, delta, k = carry
-                scale = jnp.max(jnp.abs(x - start))
-                return (delta > self.rtol * scale + self.atol_mV) & (k < self.max_iter)
+                _, delta, k = carry
+                return (delta > tol) & (k < self.max_iter)
 
             x1 = P_inv @ (b - dg * start)
-            x, _, _ = jax.lax.while_loop(cond, body, (x1, jnp.inf, 1))
+            x, _, _ = jax.lax.while_loop(cond, body, (x1, jnp.max(jnp.abs(x1 - start)), 1))
             return x
 
         def solve(_mv, b):
-            return fixed_point(b, x0)
+            return fixed_point(b, y0, self.rtol * scale + self.atol_mV)
 
         def transpose_solve(_mv, b):
-            return fixed_point(b, P_inv @ b)
+            x0 = P_inv @ b
+            return fixed_point(b, x0, self.rtol * jnp.max(jnp.abs(x0)) + 1e-300)
 
         return jax.lax.custom_linear_solve(matvec, rhs, solve, transpose_solve)
 
     def step(self, system, ops: NeuralOperators, state, I_a, I_b, Vth_a, Vth_b, V_E=0.0):
         """Advance one grid step; inputs are the currents/resting potentials at both ends.
 
-        Returns the new state and ``(V, s)`` at the end of the grid step.
+        ``V_E`` (superposed voltage) is held over the grid step. Returns the new state and
+        ``(V, s)`` at the end of the grid step.
+
+        Crank–Nicolson written for ``y = V_{n+1} + V_n``:
+        ``(2C/h + G) y = (2C/h) 2 V_n - 2 G V_E + 2 j + I_n + I_{n+1}``, ``G = K + diag g``,
+        so no product with ``K`` is needed per step beyond the solve.
         """
-        V, s_half = state
+        V, V_prev, s_half = state
         ns = self.substeps
+        KVE = ops.K @ V_E if jnp.ndim(V_E) else 0.0
         s_grid = s_half
         for m in range(ns):
             f0, f1 = m / ns, (m + 1) / ns
             I0 = I_a + f0 * (I_b - I_a)
             I1 = I_a + f1 * (I_b - I_a)
             Vth1 = Vth_a + f1 * (Vth_b - Vth_a)
-            g_syn, j_syn = ops.terms(s_half)
-            g = g_syn
-            GV = ops.K @ (V + 2.0 * V_E) + g * (V + 2.0 * V_E)
-            rhs = ops.two_c_over_h * V - GV + 2.0 * (ops.j0 + j_syn) + I0 + I1
-            V = self._solve(ops, g, rhs, V)
+            g, j_syn = ops.terms(s_half)
+            rhs = 2.0 * ops.two_c_over_h * V - 2.0 * (KVE + g * V_E) + 2.0 * (ops.j0 + j_syn) + I0 + I1
+            guess = 2.0 * V - V_prev  # extrapolated V_{n+1}
+            scale = jnp.max(jnp.abs(V - V_prev))
+            y = self._solve(ops, g, rhs, guess + V, scale)
+            V_prev, V = V, y - V
             s_prev = s_half
             s_half = system.synapse.advance_activity(s_half, V + V_E - Vth1, ops.h)
             s_grid = 0.5 * (s_prev + s_half)
-        return (V, s_half), (V, s_grid)
+        return (V, V_prev, s_half), (V, s_grid)

@@ -57,7 +57,10 @@ def neural_dataset(
     if I_ext is not None:
         I_ext = np.asarray(I_ext)
         cols = np.nonzero(np.any(I_ext != 0, axis=0))[0]
-        coords["stimulated_neuron"] = ("stimulated_neuron", np.array([neurons[c] for c in cols], dtype=str))
+        coords["stimulated_neuron"] = (
+            "stimulated_neuron",
+            np.array([neurons[c] for c in cols], dtype=str),
+        )
         data["stimulus"] = (
             ("time", "stimulated_neuron"),
             I_ext[:, cols],

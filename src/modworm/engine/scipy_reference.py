@@ -72,7 +72,9 @@ def scipy_reference_neural(
         if T == 1:
             return I_grid[0], Vth_grid[0]
         w = (t - k * dt_s) / dt_s
-        return I_grid[k] + w * (I_grid[k + 1] - I_grid[k]), Vth_grid[k] + w * (Vth_grid[k + 1] - Vth_grid[k])
+        return I_grid[k] + w * (I_grid[k + 1] - I_grid[k]), Vth_grid[k] + w * (
+            Vth_grid[k + 1] - Vth_grid[k]
+        )
 
     y = np.concatenate([np.asarray(V0_mV, float), np.asarray(s0, float)])
     t0 = time.perf_counter()
@@ -81,8 +83,9 @@ def scipy_reference_neural(
         f, jac = make(0.0)
         fun = lambda t, y: np.asarray(f(t, y, *interp(t)))  # noqa: E731
         jfun = lambda t, y: np.asarray(jac(t, y, *interp(t)))  # noqa: E731
-        sol = solve_ivp(fun, (0.0, t_grid[-1]), y, method=method, t_eval=t_grid, rtol=rtol,
-                        atol=atol, jac=jfun)
+        sol = solve_ivp(
+            fun, (0.0, t_grid[-1]), y, method=method, t_eval=t_grid, rtol=rtol, atol=atol, jac=jfun
+        )
         if not sol.success:
             raise RuntimeError(f"SciPy reference solve failed: {sol.message}")
         Y = sol.y.T
@@ -98,9 +101,19 @@ def scipy_reference_neural(
 
         for k in range(T - 1):
             ve = jnp.asarray(V_E[k])
-            g = jax.jit(lambda t, y, I, Vth, ve=ve: jnp.concatenate(system.derivatives(y[:n], y[n:], I, Vth, ve)))
-            sol = solve_ivp(lambda t, y: np.asarray(g(t, y, *interp(t))), (t_grid[k], t_grid[k + 1]),
-                            Y[k], method=method, rtol=rtol, atol=atol)
+            g = jax.jit(
+                lambda t, y, I, Vth, ve=ve: jnp.concatenate(
+                    system.derivatives(y[:n], y[n:], I, Vth, ve)
+                )
+            )
+            sol = solve_ivp(
+                lambda t, y: np.asarray(g(t, y, *interp(t))),
+                (t_grid[k], t_grid[k + 1]),
+                Y[k],
+                method=method,
+                rtol=rtol,
+                atol=atol,
+            )
             Y[k + 1] = sol.y[:, -1]
             nfev += sol.nfev
     wall = time.perf_counter() - t0

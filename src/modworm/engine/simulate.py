@@ -230,8 +230,14 @@ def simulate_neural(
         time_s = float(t[min(row + 1, T - 1)])
         status = f"blew up at t = {time_s:.4f} s in {where}"
     ds = neural_dataset(
-        t[:T_done], system.neurons, arrays["V"], arrays["s"], arrays["Vth"],
-        I_ext=I[:T_done], config=config, status=status,
+        t[:T_done],
+        system.neurons,
+        arrays["V"],
+        arrays["s"],
+        arrays["Vth"],
+        I_ext=I[:T_done],
+        config=config,
+        status=status,
     )
     if failure is not None:
         saved = None

@@ -22,7 +22,9 @@ from modworm._errors import ModwormError
 __all__ = ["atomic_path", "load_npz", "save_npz_atomic"]
 
 
-def load_npz(path: str | os.PathLike, *, what: str = "file", required: tuple[str, ...] = ()) -> dict:
+def load_npz(
+    path: str | os.PathLike, *, what: str = "file", required: tuple[str, ...] = ()
+) -> dict:
     """Load a ``.npz`` archive into a dict of arrays without ever unpickling.
 
     Parameters

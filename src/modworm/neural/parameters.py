@@ -85,7 +85,11 @@ class NeuralParameters:
     def resting_activity(self) -> float:
         """s_eq = a_r / (a_r + 2 a_d), rounded as the reference does (MODEL.md §2)."""
         s = self.rise_rate_per_s / (self.rise_rate_per_s + 2.0 * self.decay_rate_per_s)
-        return s if self.resting_activity_decimals is None else round(s, self.resting_activity_decimals)
+        return (
+            s
+            if self.resting_activity_decimals is None
+            else round(s, self.resting_activity_decimals)
+        )
 
 
 #: The base model of Kim et al. (MODEL.md §2).

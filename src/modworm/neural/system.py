@@ -97,7 +97,9 @@ class NervousSystem(eqx.Module):
         syn = np.asarray(connectome.syn, dtype=float)
         inhibitory = np.asarray(connectome.inhibitory, dtype=bool)
         if polarity is None:
-            e_pre = np.where(inhibitory, params.inhibitory_reversal_mV, params.excitatory_reversal_mV)
+            e_pre = np.where(
+                inhibitory, params.inhibitory_reversal_mV, params.excitatory_reversal_mV
+            )
             reversal = np.broadcast_to(e_pre[None, :], (n, n)).copy()
         else:
             reversal = np.asarray(polarity, dtype=float)
@@ -164,13 +166,18 @@ class NervousSystem(eqx.Module):
     # ------------------------------------------------------------------ variations
     def replace(self, **changes: Any) -> NervousSystem:
         """A copy with some fields replaced (e.g. ``synapse=MySynapse(...)``)."""
-        fields = {f: getattr(self, f) for f in ("neurons", "capacitance_nF", "currents", "synapse", "config")}
+        fields = {
+            f: getattr(self, f)
+            for f in ("neurons", "capacitance_nF", "currents", "synapse", "config")
+        }
         fields.update(changes)
         return NervousSystem(**fields)
 
     def _map_weights(self, fn) -> NervousSystem:
         currents = tuple(
-            eqx.tree_at(lambda c: c.weights_nS, c, fn(c.weights_nS)) if isinstance(c, GapJunctions) else c
+            eqx.tree_at(lambda c: c.weights_nS, c, fn(c.weights_nS))
+            if isinstance(c, GapJunctions)
+            else c
             for c in self.currents
         )
         syn = self.synapse
@@ -190,7 +197,9 @@ class NervousSystem(eqx.Module):
         keep[idx] = 0.0
         mask = jnp.asarray(np.outer(keep, keep))
         cfg = dict(self.config)
-        cfg["ablated_neurons"] = list(cfg.get("ablated_neurons", [])) + [self.neurons[i] for i in idx]
+        cfg["ablated_neurons"] = list(cfg.get("ablated_neurons", [])) + [
+            self.neurons[i] for i in idx
+        ]
         return self._map_weights(lambda w: w * mask).replace(config=cfg)
 
     def ablate_connection(self, pre: str, post: str, kind: str = "both") -> NervousSystem:
@@ -242,7 +251,9 @@ class NervousSystem(eqx.Module):
         d, _ = self.synapse.resting_terms()
         return self.coupling_matrix_nS() + jnp.diag(d)
 
-    def resting_potential_mV(self, I_ext_pA: Float[Array, "... n"] | float = 0.0) -> Float[Array, "... n"]:
+    def resting_potential_mV(
+        self, I_ext_pA: Float[Array, "... n"] | float = 0.0
+    ) -> Float[Array, "... n"]:
         """``Vth`` for a given input current: the network at rest with ``s = s_eq``.
 
         Solves ``(G_c I + L + diag(d)) Vth = G_c E_c 1 + b + I_ext`` (MODEL.md §2);

@@ -1,8 +1,10 @@
 """Animation of the crawling body: MP4 (H.264) or GIF.
 
-Speed comes from drawing one figure whose artists are created once; each frame only
-updates their data (``set_data``, ``set_text``, limits) and renders with
-``canvas.draw()`` into the Agg buffer, which is handed to the encoder.
+Speed comes from one figure whose artists are created once: each frame only updates
+their data (``set_data``, ``set_text``, limits), restores a pre-rendered background of
+the static parts and draws the changing artists into the Agg buffer
+(``buffer_rgba``), which is streamed to the encoder. Memory stays bounded for MP4
+(frames are piped to ffmpeg one by one).
 """
 
 from __future__ import annotations
@@ -238,15 +240,16 @@ def _write_gif(tmp: Path, frames: Iterator[np.ndarray], fps: float) -> None:
 
     images = paletted()
     first = next(images)
-    first.save(
-        tmp,
-        format="GIF",
-        save_all=True,
-        append_images=images,
-        duration=max(10, int(round(1000.0 / fps))),
-        loop=0,
-        optimize=False,
-    )
+    with open(tmp, "wb") as fh:  # our handle: closed even when a frame fails
+        first.save(
+            fh,
+            format="GIF",
+            save_all=True,
+            append_images=images,
+            duration=max(10, int(round(1000.0 / fps))),
+            loop=0,
+            optimize=False,
+        )
 
 
 class _Scene:
@@ -371,7 +374,7 @@ class _Scene:
     def _scale_bar(self, length_bl: float) -> None:
         """A bar of ``length_bl`` body lengths in the lower left, in axes coordinates."""
         frac = length_bl / (2 * self.half_w)
-        self.fig_scale = self.ax.plot(
+        self.ax.plot(
             [0.03, 0.03 + frac],
             [0.05, 0.05],
             transform=self.ax.transAxes,

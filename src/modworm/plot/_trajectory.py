@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -39,7 +40,9 @@ def centre_of_mass(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray
     tuple of numpy.ndarray
         ``(x_com, y_com)``, each of length time.
     """
-    return np.nanmean(x, axis=1), np.nanmean(y, axis=1)
+    with warnings.catch_warnings():  # all-NaN rows (a blown-up run) give NaN, quietly
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return np.nanmean(x, axis=1), np.nanmean(y, axis=1)
 
 
 def body_points(ds: xr.Dataset, caller: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -54,15 +57,15 @@ def body_points(ds: xr.Dataset, caller: str) -> tuple[np.ndarray, np.ndarray, np
     )
     has_seg = "x" in ds.data_vars and "y" in ds.data_vars
     has_mid = "midline_x" in ds.data_vars and "midline_y" in ds.data_vars
-    if not (has_seg or has_mid):
-        require(ds, ("x", "y"), ("time", "segment"), caller, hint)  # raises with the list
-    if has_seg:
-        sx, sy = require(ds, ("x", "y"), ("time", "segment"), caller, hint)
     if has_mid:
         lx, ly = require(ds, ("midline_x", "midline_y"), ("time", "midline_point"), caller, hint)
+    if has_seg or not has_mid:  # without either, this raises and lists what is there
+        sx, sy = require(ds, ("x", "y"), ("time", "segment"), caller, hint)
+        cx, cy = centre_of_mass(sx, sy)
+        if not has_mid:
+            lx, ly = sx, sy
     else:
-        lx, ly = sx, sy
-    cx, cy = centre_of_mass(sx, sy) if has_seg else centre_of_mass(lx, ly)
+        cx, cy = centre_of_mass(lx, ly)
     com = np.stack([cx, cy], axis=1)
     if not np.any(np.all(np.isfinite(com), axis=1)):
         raise ModwormError(f"{caller}: the body coordinates are all non-finite (NaN/inf).")
