@@ -6,6 +6,7 @@ import logging
 import os
 import time
 
+import imageio.v2 as iio2
 import imageio.v3 as iio
 import pytest
 
@@ -16,13 +17,15 @@ SMALL = {"fps": 10, "size_px": (160, 120), "dpi": 40}
 
 
 def _frames(path):
-    """(number of frames, (height, width)) of a video, read back frame by frame."""
-    n, shape = 0, None
-    with iio.imopen(path, "r") as video:
-        for frame in video.iter():
-            n += 1
-            shape = frame.shape[:2]
-    return n, shape
+    """(number of frames, (height, width)) of a video, read back with imageio."""
+    if path.suffix == ".mp4":
+        # ffmpeg decodes the whole file to count; iterating to the end instead would
+        # leak the reader's pipes (an imageio issue)
+        with iio2.get_reader(path, format="FFMPEG") as video:
+            n = video.count_frames()
+            return n, video.get_data(n - 1).shape[:2]
+    frames = iio.imread(path, index=None)
+    return frames.shape[0], frames.shape[1:3]
 
 
 def test_frame_count_formula():

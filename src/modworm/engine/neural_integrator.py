@@ -170,19 +170,28 @@ class CrankNicolsonStaggered(eqx.Module):
         V, V_prev, s_half = state
         ns = self.substeps
         KVE = ops.K @ V_E if jnp.ndim(V_E) else 0.0
-        s_grid = s_half
-        for m in range(ns):
+
+        def substep(carry, m):
+            V, V_prev, s_half, _ = carry
             f0, f1 = m / ns, (m + 1) / ns
             I0 = I_a + f0 * (I_b - I_a)
             I1 = I_a + f1 * (I_b - I_a)
             Vth1 = Vth_a + f1 * (Vth_b - Vth_a)
             g, j_syn = ops.terms(s_half)
-            rhs = 2.0 * ops.two_c_over_h * V - 2.0 * (KVE + g * V_E) + 2.0 * (ops.j0 + j_syn) + I0 + I1
+            rhs = (
+                2.0 * ops.two_c_over_h * V
+                - 2.0 * (KVE + g * V_E)
+                + 2.0 * (ops.j0 + j_syn)
+                + I0
+                + I1
+            )
             guess = 2.0 * V - V_prev  # extrapolated V_{n+1}
             scale = jnp.max(jnp.abs(V - V_prev))
             y = self._solve(ops, g, rhs, guess + V, scale)
-            V_prev, V = V, y - V
-            s_prev = s_half
-            s_half = system.synapse.advance_activity(s_half, V + V_E - Vth1, ops.h)
-            s_grid = 0.5 * (s_prev + s_half)
+            V_new = y - V
+            s_new = system.synapse.advance_activity(s_half, V_new + V_E - Vth1, ops.h)
+            return (V_new, V, s_new, 0.5 * (s_half + s_new)), None
+
+        init = (V, V_prev, s_half, s_half)
+        (V, V_prev, s_half, s_grid), _ = jax.lax.scan(substep, init, jnp.arange(ns))
         return (V, V_prev, s_half), (V, s_grid)

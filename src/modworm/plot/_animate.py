@@ -415,7 +415,8 @@ class _Scene:
             label = ", ".join(names[c] for c in cols[:4]) + (" …" if len(cols) > 4 else "")
             ax.plot(self.t, current[:, cols[0]], lw=1.2, label=label)
         self.cursor = ax.axvline(self.t[0], color="crimson", lw=1.2)
-        ax.set_xlim(self.t[0], self.t[-1])
+        if self.t.size > 1:
+            ax.set_xlim(self.t[0], self.t[-1])
         ax.set_ylabel("stimulus\n(pA)", fontsize=8)
         ax.set_xlabel("time (s)", fontsize=8, labelpad=1)
         ax.tick_params(labelsize=7)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import warnings
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 import xarray as xr
@@ -78,7 +79,7 @@ def trajectory(
     *,
     t_min_s: float | None = None,
     t_max_s: float | None = None,
-    units: str = "body_lengths",
+    units: Literal["body_lengths", "mm"] = "body_lengths",
     n_postures: int = 5,
     title: str | None = None,
     figsize: tuple[float, float] = (7.0, 6.0),

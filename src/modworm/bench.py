@@ -1,0 +1,119 @@
+"""Speed benchmarks: ``modworm bench neural`` and ``modworm bench loop``.
+
+Speeds are reported as simulated seconds per wall-clock second (× real time), with
+compilation excluded and measured separately, and compared with the SciPy reference
+solve of the same equations *in the same process* — ratios, not absolute timings,
+are what carry between machines.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+from modworm.io import atomic_path
+
+__all__ = ["BenchReport", "bench_neural", "bench_loop"]
+
+
+@dataclasses.dataclass
+class BenchReport:
+    """Numbers of one benchmark run."""
+
+    name: str
+    rows: list[dict]
+    machine: dict
+
+    def text(self) -> str:
+        lines = [f"modworm bench {self.name}  ({self.machine['cpu_count']} CPUs, "
+                 f"JAX {self.machine['jax']}, {self.machine['platform']})"]
+        for r in self.rows:
+            lines.append(
+                "  " + "  ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}"
+                                 for k, v in r.items())
+            )
+        return "\n".join(lines)
+
+    def save_json(self, path: str | Path) -> None:
+        with atomic_path(path) as tmp:
+            Path(tmp).write_text(json.dumps(dataclasses.asdict(self), indent=2))
+
+
+def _machine() -> dict:
+    import jax
+
+    return {
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "jax": jax.__version__,
+        "cpu_count": os.cpu_count(),
+        "affinity": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
+        "device": str(jax.devices()[0]),
+    }
+
+
+def _neural_case():
+    from modworm.data import load_connectome
+    from modworm.neural import NervousSystem
+    from modworm.stimulus import preset
+
+    system = NervousSystem.from_connectome(load_connectome("varshney2011"))
+    return system, preset("gentle_posterior")
+
+
+def bench_neural(durations_s=(10.0, 60.0), *, scipy: bool = True, scipy_duration_s: float = 10.0
+                 ) -> BenchReport:
+    """Nervous system alone (raw Varshney 2011, gentle posterior touch).
+
+    For each duration: one run to compile (its extra time over a compiled run is the
+    compile time), then a timed run. SciPy BDF (rtol 1e-8, atol 1e-6, JAX Jacobian) on
+    ``scipy_duration_s`` of the same run gives the reference speed.
+    """
+    from modworm.engine import scipy_reference_neural, simulate_neural
+    from modworm.engine._grid import random_initial_state, stimulus_grid, time_grid
+
+    system, stim = _neural_case()
+    rows = []
+    t0 = time.perf_counter()
+    simulate_neural(system, duration_s=1.0, stimulus=stim)
+    first = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    simulate_neural(system, duration_s=1.0, stimulus=stim)
+    second = time.perf_counter() - t0
+    compile_s = first - second
+    for d in durations_s:
+        t0 = time.perf_counter()
+        simulate_neural(system, duration_s=float(d), stimulus=stim)
+        wall = time.perf_counter() - t0
+        rows.append({"case": "modworm CN-staggered", "duration_s": float(d), "wall_s": wall,
+                     "x_real_time": float(d) / wall, "compile_s": compile_s})
+    if scipy:
+        t = time_grid(scipy_duration_s, 0.01)
+        I = stimulus_grid(stim, system.neurons, t)
+        V0, s0 = random_initial_state(system.n, 0)
+        r = scipy_reference_neural(system, I, 0.01, V0, s0)
+        ours = next((x for x in rows if x["duration_s"] == scipy_duration_s), rows[0])
+        rows.append({"case": "SciPy BDF rtol 1e-8", "duration_s": scipy_duration_s,
+                     "wall_s": r["wall_s"], "x_real_time": scipy_duration_s / r["wall_s"],
+                     "nfev": int(r["nfev"]),
+                     "modworm_speedup": ours["x_real_time"] / (scipy_duration_s / r["wall_s"])})
+    return BenchReport("neural", rows, _machine())
+
+
+def bench_loop(durations_s=(10.0,), *, scipy: bool = True, scipy_duration_s: float = 1.0
+               ) -> BenchReport:
+    """Closed loop (gentle posterior touch, reference muscle-map shape, feedback on)."""
+    from modworm.model import bench_loop_rows
+
+    rows = bench_loop_rows(list(durations_s), scipy=scipy, scipy_duration_s=scipy_duration_s)
+    return BenchReport("loop", rows, _machine())
+
+
+def _fmt(x) -> str:  # pragma: no cover - helper for ad-hoc use
+    return np.format_float_positional(x, precision=4)

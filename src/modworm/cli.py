@@ -1,0 +1,399 @@
+"""The ``modworm`` command line: a thin layer that turns strings into modworm objects.
+
+Run ``modworm --help`` or ``modworm COMMAND --help`` for the commands and examples.
+Every command exits 0 on success, 2 on bad input (the message says what to fix) and
+3 when a simulation blew up (the partial result is saved next to ``--out``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from modworm import __version__
+from modworm._errors import ModwormError, SimulationBlowUpError
+
+__all__ = ["main"]
+
+log = logging.getLogger("modworm")
+
+EXAMPLES = {
+    "simulate": """examples:
+  modworm simulate neural --stimulus PLML=2000 --stimulus PLMR=2000 --duration 5 --out plm.nc
+  modworm simulate neural --preset gentle-posterior --ablate AVBL,AVBR --out abl.nc --raster abl.png
+  modworm simulate neural --connectome cook2019 --stimulus-file stim.npz --out cook.nc""",
+    "connectome": """examples:
+  modworm connectome export varshney2011 --out varshney.npz
+  modworm connectome export cook2019 --out cook.npz""",
+    "plot": """examples:
+  modworm plot raster plm.nc --out plm.png
+  modworm plot trajectory run.nc --out path.png
+  modworm plot kymograph run.nc --out kymo.png
+  modworm plot muscles run.nc --out forces.png""",
+    "run": """examples:
+  modworm run gentle-posterior --out forward.nc --video forward.mp4
+  modworm run gentle-anterior --duration 14 --out backward.nc
+  modworm run gentle-posterior --environment water --no-feedback --out water.nc""",
+    "animate": """examples:
+  modworm animate forward.nc --out forward.mp4
+  modworm animate forward.nc --out forward.gif --fps 15""",
+    "bench": """examples:
+  modworm bench neural
+  modworm bench neural --durations 10,60 --json bench.json
+  modworm bench loop --json loop.json""",
+}
+
+
+# ---------------------------------------------------------------------------- parsing helpers
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
+    if not math.isfinite(v) or v <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive finite number, got {text!r}")
+    return v
+
+
+def _nonneg_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(v) or v < 0:
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text!r}")
+    return v
+
+
+def _parse_current(text: str) -> tuple[str, float]:
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip():
+        raise ModwormError(
+            f"--stimulus expects NAME=pA (e.g. --stimulus PLML=2000); got {text!r}."
+        )
+    try:
+        pA = float(value)
+    except ValueError:
+        raise ModwormError(
+            f"--stimulus {text!r}: {value!r} is not a current in pA; write e.g. PLML=2000."
+        ) from None
+    if not math.isfinite(pA):
+        raise ModwormError(f"--stimulus {text!r}: the current must be finite.")
+    return name.strip(), pA
+
+
+def _split_names(values: Sequence[str] | None) -> list[str]:
+    out: list[str] = []
+    for v in values or []:
+        out.extend(x.strip() for x in v.split(",") if x.strip())
+    return out
+
+
+def _add_model_options(p: argparse.ArgumentParser, *, default_duration: float) -> None:
+    g = p.add_argument_group("model and input")
+    g.add_argument("--connectome", default="varshney2011",
+                   help="varshney2011 (default), cook2019, or a connectome FILE.npz")
+    g.add_argument("--stimulus", action="append", metavar="NAME=pA",
+                   help="constant current (pA) into a neuron; repeatable")
+    g.add_argument("--stimulus-file", metavar="FILE.npz",
+                   help="sampled currents: arrays neurons (k), current (T×k, pA), dt (s)")
+    g.add_argument("--preset", metavar="NAME",
+                   help="touch preset: gentle-posterior, gentle-anterior, harsh-posterior, "
+                        "harsh-anterior")
+    g.add_argument("--ablate", action="append", metavar="NAME,NAME",
+                   help="neurons to ablate (all their connections removed); repeatable")
+    g.add_argument("--initial", metavar="FILE.npz", help="initial state: neurons, V0, s0")
+    g.add_argument("--duration", type=_positive_float, default=default_duration,
+                   help=f"simulated time in s (default {default_duration:g})")
+    g.add_argument("--dt", type=_positive_float, default=0.01,
+                   help="grid step in s (default 0.01)")
+    g.add_argument("--seed", type=int, default=0,
+                   help="seed of the random initial state (default 0)")
+    g.add_argument("--quiet", action="store_true", help="no progress line")
+
+
+def _build_system(args):
+    from modworm.data import Connectome, load_connectome
+    from modworm.neural import NervousSystem
+
+    spec = args.connectome
+    if spec.endswith(".npz") or Path(spec).exists():
+        connectome = Connectome.from_npz(spec)
+    else:
+        connectome = load_connectome(spec)
+    ablate = _split_names(args.ablate)
+    system = NervousSystem.from_connectome(connectome)
+    if ablate:
+        system = system.ablate(ablate)
+    return system
+
+
+def _build_stimulus(args, neurons):
+    from modworm.stimulus import Constant, Sampled, preset
+
+    parts = []
+    if args.preset:
+        parts.append(preset(args.preset))
+    for text in args.stimulus or []:
+        name, pA = _parse_current(text)
+        parts.append(Constant(neurons=(name,), amplitude_pA=pA))
+    if args.stimulus_file:
+        parts.append(Sampled.from_npz(args.stimulus_file))
+    if not parts:
+        return None
+    total = parts[0]
+    for p in parts[1:]:
+        total = total + p
+    # resolve names now, so an unknown neuron is reported before any computation
+    from modworm.stimulus import neuron_columns
+
+    neuron_columns(total, list(neurons))
+    return total
+
+
+def _initial_state(args, system):
+    if args.initial:
+        from modworm.engine import load_initial_state
+
+        return load_initial_state(args.initial, system.neurons)
+    return None, None
+
+
+def _progress(args, label):
+    from modworm._progress import TextProgress
+
+    return TextProgress(label, enabled=not args.quiet)
+
+
+def _check_out(path: str, suffixes: tuple[str, ...]) -> Path:
+    p = Path(path)
+    if p.suffix.lower() not in suffixes:
+        raise ModwormError(f"--out {path!r} must end in {' or '.join(suffixes)}.")
+    if not (p.parent if str(p.parent) else Path(".")).exists():
+        raise ModwormError(f"the folder of --out {path!r} does not exist; create it first.")
+    return p
+
+
+def _blowup_path(out: Path) -> Path:
+    return out.with_name(out.stem + ".partial" + out.suffix)
+
+
+# ---------------------------------------------------------------------------- commands
+def _cmd_simulate_neural(args) -> int:
+    from modworm.engine import save_dataset, simulate_neural
+
+    out = _check_out(args.out, (".nc",))
+    if args.raster:
+        _check_out(args.raster, (".png",))
+    system = _build_system(args)
+    stim = _build_stimulus(args, system.neurons)
+    V0, s0 = _initial_state(args, system)
+    ds = simulate_neural(
+        system, duration_s=args.duration, dt_s=args.dt, stimulus=stim, V0=V0, s0=s0,
+        seed=args.seed, progress=_progress(args, "neural"), blowup_path=_blowup_path(out),
+    )
+    save_dataset(ds, out)
+    print(f"wrote {out} ({ds.sizes['time']} time points × {ds.sizes['neuron']} neurons)")
+    if args.raster:
+        from modworm.plot import raster
+
+        raster(ds, args.raster)
+        print(f"wrote {args.raster}")
+    return 0
+
+
+def _cmd_connectome_export(args) -> int:
+    from modworm.data import load_connectome
+
+    out = _check_out(args.out, (".npz",))
+    c = load_connectome(args.name)
+    c.to_npz(out)
+    print(f"wrote {out}: {c.summary()}")
+    return 0
+
+
+def _cmd_plot(args) -> int:
+    from modworm import plot
+    from modworm.engine import load_dataset
+
+    out = _check_out(args.out, (".png", ".pdf", ".svg"))
+    ds = load_dataset(args.file)
+    fn = {"raster": plot.raster, "trajectory": plot.trajectory, "kymograph": plot.kymograph,
+          "muscles": plot.muscle_raster}[args.kind]
+    fn(ds, out)
+    print(f"wrote {out}")
+    return 0
+
+
+def _cmd_animate(args) -> int:
+    from modworm.engine import load_dataset
+    from modworm.plot import animate
+
+    out = _check_out(args.out, (".mp4", ".gif"))
+    ds = load_dataset(args.file)
+    written = animate(ds, out, fps=args.fps, speed=args.speed,
+                      progress=_progress(args, "frames") if not args.quiet else None)
+    print(f"wrote {written}")
+    return 0
+
+
+def _cmd_run(args) -> int:
+    from modworm.engine import save_dataset
+    from modworm.model import build_model_from_cli, simulate_model
+
+    out = _check_out(args.out, (".nc",))
+    if args.video:
+        _check_out(args.video, (".mp4", ".gif"))
+    model, stim, init = build_model_from_cli(args, _build_system, _build_stimulus)
+    ds = simulate_model(
+        model, duration_s=args.duration, dt_s=args.dt, stimulus=stim, seed=args.seed,
+        progress=_progress(args, args.preset_name), blowup_path=_blowup_path(out), **init,
+    )
+    ds.attrs["preset"] = args.preset_name.replace("-", "_")
+    save_dataset(ds, out)
+    from modworm.analysis import locomotion_direction, mean_signed_speed
+
+    t0 = min(2.0, float(ds.time[-1]) / 2)
+    v = float(mean_signed_speed(ds, t0_s=t0))
+    direction = locomotion_direction(ds, t0_s=t0)
+    print(f"wrote {out}: {direction}, mean signed speed {v:+.3f} body lengths/s "
+          f"({v * 1000:+.0f} µm/s) over {t0:g}–{float(ds.time[-1]):.2f} s")
+    if args.video:
+        from modworm.plot import animate
+
+        written = animate(ds, args.video,
+                          progress=_progress(args, "frames") if not args.quiet else None)
+        print(f"wrote {written}")
+    return 0
+
+
+def _cmd_bench(args) -> int:
+    from modworm.bench import bench_loop, bench_neural
+
+    durations = [float(x) for x in args.durations.split(",")] if args.durations else None
+    if args.which == "neural":
+        report = bench_neural(durations_s=durations or [10.0, 60.0], scipy=not args.no_scipy)
+    else:
+        report = bench_loop(durations_s=durations or [10.0], scipy=not args.no_scipy)
+    print(report.text())
+    if args.json:
+        report.save_json(args.json)
+        print(f"wrote {args.json}")
+    return 0
+
+
+# ---------------------------------------------------------------------------- parser
+def _parser() -> argparse.ArgumentParser:
+    fmt = argparse.RawDescriptionHelpFormatter
+    p = argparse.ArgumentParser(
+        prog="modworm",
+        description="Modular whole-animal simulation of C. elegans (modWorm base model).",
+        epilog="examples:\n  modworm run gentle-posterior --out run.nc --video run.mp4\n"
+               "  modworm simulate neural --preset gentle-posterior --out n.nc --raster n.png\n"
+               "  modworm COMMAND --help",
+        formatter_class=fmt,
+    )
+    p.add_argument("--version", action="version", version=f"modworm {__version__}")
+    p.add_argument("--log-level", default="WARNING",
+                   choices=["DEBUG", "INFO", "WARNING", "ERROR"], help="logging level")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+
+    sim = sub.add_parser("simulate", help="simulate a system", epilog=EXAMPLES["simulate"],
+                         formatter_class=fmt)
+    simsub = sim.add_subparsers(dest="system", metavar="SYSTEM")
+    simsub.required = True
+    neu = simsub.add_parser("neural", help="the nervous system alone (MODEL.md §2)",
+                            epilog=EXAMPLES["simulate"], formatter_class=fmt)
+    _add_model_options(neu, default_duration=5.0)
+    neu.add_argument("--out", required=True, metavar="FILE.nc", help="result file (NetCDF)")
+    neu.add_argument("--raster", metavar="FILE.png", help="also write a ΔV raster plot")
+    neu.set_defaults(func=_cmd_simulate_neural)
+
+    con = sub.add_parser("connectome", help="connectome data", epilog=EXAMPLES["connectome"],
+                         formatter_class=fmt)
+    consub = con.add_subparsers(dest="action", metavar="ACTION")
+    consub.required = True
+    exp = consub.add_parser("export", help="write a connectome to .npz (neurons, gap, syn, "
+                            "inhibitory)", epilog=EXAMPLES["connectome"], formatter_class=fmt)
+    exp.add_argument("name", help="varshney2011 or cook2019")
+    exp.add_argument("--out", required=True, metavar="FILE.npz")
+    exp.set_defaults(func=_cmd_connectome_export)
+
+    pl = sub.add_parser("plot", help="pictures of a result file", epilog=EXAMPLES["plot"],
+                        formatter_class=fmt)
+    pl.add_argument("kind", choices=["raster", "trajectory", "kymograph", "muscles"])
+    pl.add_argument("file", metavar="FILE.nc")
+    pl.add_argument("--out", required=True, metavar="FILE.png")
+    pl.set_defaults(func=_cmd_plot)
+
+    an = sub.add_parser("animate", help="video of the crawling worm", epilog=EXAMPLES["animate"],
+                        formatter_class=fmt)
+    an.add_argument("file", metavar="FILE.nc")
+    an.add_argument("--out", required=True, metavar="FILE.mp4",
+                    help=".mp4 (H.264) or .gif")
+    an.add_argument("--fps", type=_positive_float, default=25.0, help="frames per second")
+    an.add_argument("--speed", type=_positive_float, default=1.0,
+                    help="playback speed (2 = twice real time)")
+    an.add_argument("--quiet", action="store_true")
+    an.set_defaults(func=_cmd_animate)
+
+    run = sub.add_parser("run", help="closed-loop locomotion after a touch preset",
+                         epilog=EXAMPLES["run"], formatter_class=fmt)
+    run.add_argument("preset_name", metavar="PRESET",
+                     choices=["gentle-posterior", "gentle-anterior", "harsh-posterior",
+                              "harsh-anterior"],
+                     help="gentle-posterior (forward), gentle-anterior (backward), "
+                          "harsh-posterior, harsh-anterior")
+    _add_model_options(run, default_duration=14.0)
+    g = run.add_argument_group("muscles, body, environment, feedback")
+    g.add_argument("--muscle-map", metavar="FILE.npz", help="neurons, muscles, map (96 × n)")
+    g.add_argument("--environment", choices=["agar", "water"], default="agar")
+    g.add_argument("--viscosity", type=_positive_float, help="fluid viscosity (overrides "
+                   "the environment's)")
+    g.add_argument("--feedback-delay", type=_nonneg_float, default=0.6, metavar="S",
+                   help="proprioceptive delay in s (default 0.6)")
+    g.add_argument("--feedback-start", type=_nonneg_float, default=1.18, metavar="S",
+                   help="time feedback starts, s (default 1.18)")
+    g.add_argument("--feedback-gain", type=float, default=1.0, metavar="ALPHA")
+    g.add_argument("--no-feedback", action="store_true", help="switch proprioception off")
+    g.add_argument("--body-initial", metavar="FILE.npz",
+                   help="initial body: body0 = x1, y1, 24 angles, their 26 velocities")
+    run.add_argument("--out", required=True, metavar="FILE.nc")
+    run.add_argument("--video", metavar="FILE.mp4", help="also render an animation")
+    run.set_defaults(func=_cmd_run)
+
+    b = sub.add_parser("bench", help="speed benchmarks (ratios against SciPy in the same run)",
+                       epilog=EXAMPLES["bench"], formatter_class=fmt)
+    b.add_argument("which", choices=["neural", "loop"])
+    b.add_argument("--durations", metavar="S,S", help="simulated durations (s), comma-separated")
+    b.add_argument("--no-scipy", action="store_true", help="skip the SciPy reference solve")
+    b.add_argument("--json", metavar="FILE.json", help="write the numbers as JSON")
+    b.set_defaults(func=_cmd_bench)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``modworm`` command; returns the exit code."""
+    parser = _parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=getattr(logging, args.log_level), format="%(levelname)s %(message)s")
+    try:
+        return int(args.func(args) or 0)
+    except SimulationBlowUpError as e:
+        print(f"modworm: simulation blew up: {e}", file=sys.stderr)
+        return 3
+    except ModwormError as e:
+        print(f"modworm: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("modworm: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,26 @@
+"""The nervous system (modules i–iii of the base model, MODEL.md §2).
+
+* :class:`LeakCurrent` — leak (Eq. 1)
+* :class:`GapJunctions` — electrical coupling (Eq. 2)
+* :class:`GradedSynapses` — graded chemical synapses with activity ``s`` (Eqs. 3–5)
+* :class:`NervousSystem` — their composition, resting potentials ``Vth``, ablation
+"""
+
+from modworm.neural._abstract import AbstractLinearCurrent, AbstractSynapse, SynapticTerms
+from modworm.neural.gap_junction import GapJunctions
+from modworm.neural.leak import LeakCurrent
+from modworm.neural.parameters import BASE_PARAMETERS, NeuralParameters
+from modworm.neural.synapse import GradedSynapses
+from modworm.neural.system import NervousSystem
+
+__all__ = [
+    "BASE_PARAMETERS",
+    "AbstractLinearCurrent",
+    "AbstractSynapse",
+    "GapJunctions",
+    "GradedSynapses",
+    "LeakCurrent",
+    "NervousSystem",
+    "NeuralParameters",
+    "SynapticTerms",
+]
