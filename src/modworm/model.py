@@ -1,0 +1,539 @@
+"""The integrated worm: nervous system + muscles + body + proprioception (MODEL.md §4–§7).
+
+A :class:`WormModel` is a value made of systems (Module ⊂ System ⊂ Model, paper SM §I):
+change one part with :meth:`WormModel.replace` or ``eqx.tree_at`` and simulate with
+:func:`simulate_model`.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+import xarray as xr
+
+from modworm._errors import ModwormError, SimulationBlowUpError
+from modworm._jax import ensure_x64
+
+__all__ = [
+    "WormModel",
+    "simulate_model",
+    "simulate_body",
+    "body_forces_from_neural",
+    "build_model_from_cli",
+    "default_model",
+]
+
+log = logging.getLogger(__name__)
+
+
+class WormModel(eqx.Module):
+    """The whole animal.
+
+    Attributes
+    ----------
+    nervous_system:
+        A :class:`modworm.neural.NervousSystem`.
+    muscle_map:
+        The neuron-to-muscle map (:class:`modworm.muscle.MuscleMap`), aligned with the
+        nervous system's neurons.
+    muscles:
+        The muscle activation module (static reference map or calcium dynamics).
+    body:
+        The viscoelastic rod in its fluid (:class:`modworm.body.Body`).
+    feedback:
+        Proprioceptive feedback (:class:`modworm.feedback.ProprioceptiveFeedback`) or
+        ``None`` for no feedback.
+    """
+
+    nervous_system: Any
+    muscle_map: Any
+    muscles: Any
+    body: Any
+    feedback: Any = None
+
+    def replace(self, **changes: Any) -> WormModel:
+        """A copy with some systems replaced."""
+        fields = {k: getattr(self, k) for k in ("nervous_system", "muscle_map", "muscles",
+                                                 "body", "feedback")}
+        fields.update(changes)
+        return WormModel(**fields)
+
+    def config(self) -> dict:
+        """JSON-serialisable description stored in result files."""
+        fb = self.feedback
+        return {
+            "nervous_system": self.nervous_system.config,
+            "muscle_map": str(getattr(self.muscle_map, "provenance", "custom")),
+            "muscles": type(self.muscles).__name__,
+            "body": _body_config(self.body),
+            "feedback": None if fb is None else {
+                "gain": float(np.asarray(fb.gain)),
+                "delay_s": float(fb.delay_s),
+                "start_s": float(fb.start_s),
+            },
+        }
+
+
+def _body_config(body) -> dict:
+    f = body.fluid
+    return {
+        "fluid_density": float(np.asarray(f.density)),
+        "fluid_viscosity": float(np.asarray(f.viscosity)),
+        "drag_coefficient_normal": float(np.asarray(f.drag_coefficient_normal_dimless)),
+    }
+
+
+def default_model(
+    connectome: str = "varshney2011",
+    *,
+    muscle_map=None,
+    environment: str = "agar",
+    feedback: bool = True,
+) -> WormModel:
+    """The base model on public data: raw Varshney 2011 (cect), the public muscle map,
+    agar, feedback from 1.18 s with a 0.6 s delay."""
+    from modworm.body import Body, Fluid
+    from modworm.data import load_connectome
+    from modworm.feedback import ProprioceptiveFeedback
+    from modworm.muscle import MuscleMap, StaticMuscles
+    from modworm.neural import NervousSystem
+
+    system = NervousSystem.from_connectome(load_connectome(connectome))
+    mm = (muscle_map or MuscleMap.public()).reorder(system.neurons)
+    if environment not in ("agar", "water"):
+        raise ModwormError(f"environment must be 'agar' or 'water'; got {environment!r}.")
+    fluid = {"agar": Fluid.agar, "water": Fluid.water}[environment]()
+    return WormModel(
+        nervous_system=system,
+        muscle_map=mm,
+        muscles=StaticMuscles(mm),
+        body=Body(fluid=fluid),
+        feedback=ProprioceptiveFeedback(mm) if feedback else None,
+    )
+
+
+# ------------------------------------------------------------------------------ simulate
+def _default_body_integrator():
+    from modworm.body import DEFAULT_BODY_INTEGRATOR
+
+    return DEFAULT_BODY_INTEGRATOR
+
+
+def _check_rows(a, shape, what):
+    from modworm.engine._grid import check_finite_array
+
+    a = check_finite_array(np.asarray(a, dtype=float), what)
+    if a.shape != shape:
+        raise ModwormError(f"{what} must have shape {shape} (time × values on the run's grid); "
+                           f"got {a.shape}.")
+    return a
+
+
+def simulate_model(
+    model: WormModel,
+    *,
+    duration_s: float,
+    dt_s: float = 0.01,
+    stimulus=None,
+    V0: np.ndarray | None = None,
+    s0: np.ndarray | None = None,
+    body0: np.ndarray | None = None,
+    seed: int = 0,
+    external_voltage_mV: np.ndarray | None = None,
+    external_forces: np.ndarray | None = None,
+    include_body: bool = True,
+    neural_integrator=None,
+    body_integrator=None,
+    chunk_s: float = 1.0,
+    progress: Callable[[float, float], None] | None = None,
+    blowup_path: str | Path | None = None,
+    throw: bool = True,
+) -> xr.Dataset:
+    """Simulate the closed loop (MODEL.md §6) and return one Dataset.
+
+    Main arguments
+    --------------
+    model:
+        A :class:`WormModel` (``feedback=None`` for no proprioception).
+    duration_s, dt_s:
+        Run length and coupling grid step (s).
+    stimulus:
+        As :func:`modworm.engine.simulate_neural` (preset, protocol, dict, array).
+    V0, s0, body0:
+        Initial neural state and body state (52 = x1, y1, 24 angles, 26 velocities);
+        defaults: random neural state from ``seed``, one sine period at rest.
+
+    Other arguments
+    ---------------
+    external_voltage_mV:
+        (T, n) voltage superposed on the nervous system at each grid step (inverse
+        integration, MODEL.md §7: ``M⁺ E(t)``).
+    external_forces:
+        (T, 48) forces added to the muscle forces on the body (the "wave force on the
+        body directly" comparison of Fig. 2).
+    include_body:
+        False runs the nervous system with muscles and feedback only (no body).
+    neural_integrator, body_integrator:
+        Defaults: :class:`~modworm.engine.CrankNicolsonStaggered` and the body package's
+        default (see ``docs/body.md``).
+    progress, blowup_path, throw:
+        As :func:`modworm.engine.simulate_neural`.
+    """
+    ensure_x64()
+    from modworm.body import initial_state
+    from modworm.engine import CrankNicolsonStaggered
+    from modworm.engine._chunks import first_nonfinite, run_in_chunks
+    from modworm.engine._grid import (
+        check_finite_array,
+        random_initial_state,
+        stimulus_grid,
+        time_grid,
+    )
+    from modworm.engine.loop import loop_chunk, ring_init
+    from modworm.engine.simulate import STARTUP_S, STARTUP_SUBSTEPS, _prepare
+
+    system = model.nervous_system
+    n = system.n
+    t = time_grid(duration_s, dt_s)
+    T = len(t)
+    I = stimulus_grid(stimulus, system.neurons, t)
+    VE = np.zeros((T, n)) if external_voltage_mV is None else _check_rows(
+        external_voltage_mV, (T, n), "external_voltage_mV")
+    F = np.zeros((T, 48)) if external_forces is None else _check_rows(
+        external_forces, (T, 48), "external_forces")
+    if V0 is None or s0 is None:
+        rV, rs = random_initial_state(n, seed)
+        V0 = rV if V0 is None else V0
+        s0 = rs if s0 is None else s0
+    V0 = check_finite_array(np.asarray(V0, float).reshape(-1), "V0")
+    s0 = check_finite_array(np.asarray(s0, float).reshape(-1), "s0")
+    if V0.shape != (n,) or s0.shape != (n,):
+        raise ModwormError(f"V0 and s0 must have shape ({n},); got {V0.shape} and {s0.shape}.")
+    y0 = np.asarray(initial_state() if body0 is None else body0, dtype=float).reshape(-1)
+    if y0.shape != (52,):
+        raise ModwormError(
+            f"body0 must hold 52 values (x1, y1, 24 angles, then their 26 velocities); "
+            f"got shape {np.shape(body0)}."
+        )
+    check_finite_array(y0, "body0")
+    fb = model.feedback
+    if fb is not None and fb.enabled:
+        steps = fb.validate(duration_s, dt_s)
+        fb_steps = (int(steps.start_step), int(steps.delay_steps))
+        fb_matrix = fb.operator(model.muscle_map)
+    else:
+        fb_steps, fb_matrix = (0, 0), None
+
+    nint = neural_integrator or CrankNicolsonStaggered()
+    bint = body_integrator or _default_body_integrator()
+    fine = CrankNicolsonStaggered(substeps=max(STARTUP_SUBSTEPS, nint.substeps), rtol=nint.rtol,
+                                  atol_mV=nint.atol_mV, max_iter=nint.max_iter)
+    ops = _prepare(nint, system, dt_s)
+    bstate = bint.init(model.body)
+    muscles = model.muscles
+    I_j, VE_j, F_j = jnp.asarray(I), jnp.asarray(VE), jnp.asarray(F)
+    buf = ring_init(fb_steps[1], n)
+    mstate = muscles.init_state()
+
+    def rows(start, length):
+        idx = np.minimum(np.arange(start, start + length + 1), T - 1)
+        return I_j[idx], VE_j[idx[:-1]], F_j[idx[:-1]]
+
+    def chunk(integ, integ_ops, carry, start, length):
+        I_rows, VE_rows, F_rows = rows(start, length)
+        return loop_chunk(integ, bint, system, integ_ops, muscles, bstate, fb_matrix, fb_steps,
+                          dt_s, carry, I_rows, VE_rows, F_rows, jnp.asarray(start),
+                          include_body)
+
+    pieces: dict[str, list[np.ndarray]] = {}
+    failure = None
+    done = 0
+    n_startup = min(int(round(STARTUP_S / dt_s)), T - 1)
+    V_j, s_j, y_j = jnp.asarray(V0), jnp.asarray(s0), jnp.asarray(y0)
+    t_start = time.perf_counter()
+    if n_startup > 0:
+        fops = _prepare(fine, system, dt_s)
+        carry = (fine.init(system, fops, V_j, s_j, I_j[0]), mstate, y_j, buf)
+        carry, out = chunk(fine, fops, carry, 0, n_startup)
+        out = {k: np.asarray(v) for k, v in out.items()}
+        bad = first_nonfinite(out)
+        if bad is not None:
+            failure = bad
+            out = {k: v[: bad[0]] for k, v in out.items()}
+        else:
+            done = n_startup
+            V_j = carry[0][0]
+            s_j = jnp.asarray(out["s"][-1])
+            mstate, y_j, buf = carry[1], carry[2], carry[3]
+            if progress is not None:
+                progress(done * dt_s, (T - 1) * dt_s)
+        for k, v in out.items():
+            pieces.setdefault(k, []).append(v)
+    if failure is None and done < T - 1:
+        carry = (nint.init(system, ops, V_j, s_j, I_j[done]), mstate, y_j, buf)
+        chunk_len = max(1, int(round(chunk_s / dt_s)))
+        start0 = done
+
+        def chunk_fn(c, start):
+            return chunk(nint, ops, c, start, chunk_len)
+
+        _, out, fail = run_in_chunks(
+            chunk_fn, carry, T - 1 - done, chunk_len, lambda st, ln: start0 + st,
+            dt_s=dt_s, progress=progress, t_offset_steps=done, total_steps=T - 1,
+        )
+        for k, v in out.items():
+            pieces.setdefault(k, []).append(v)
+        if fail is not None:
+            failure = (done + fail[0], fail[1])
+    wall = time.perf_counter() - t_start
+    arrays = {k: np.concatenate(v, axis=0) for k, v in pieces.items()}
+    ds, where, time_s = _loop_dataset(model, t, I, V0, s0, y0, arrays, include_body, failure,
+                                      dt_s=dt_s, duration_s=duration_s, seed=seed,
+                                      integrators=(nint, bint), fb_steps=fb_steps, wall_s=wall)
+    if failure is not None:
+        saved = None
+        if blowup_path is not None:
+            from modworm.engine import save_dataset
+
+            saved = save_dataset(ds, blowup_path)
+        msg = (f"the simulation became non-finite at t = {time_s:.4f} s in {where}; the "
+               f"{ds.sizes['time']} grid steps before were kept"
+               + (f" and saved to {str(saved)!r}" if saved else "")
+               + ". Check the stimulus, forces and body parameters (e.g. viscosity, segment "
+                 "lengths), or use a smaller dt.")
+        if throw:
+            raise SimulationBlowUpError(msg, time_s=time_s, where=where, partial=ds,
+                                        saved_to=saved)
+        log.warning(msg)
+    return ds
+
+
+_BODY_LABELS = ["x1", "y1"] + [f"phi[{k}]" for k in range(1, 25)] + ["dx1/dt", "dy1/dt"] + [
+    f"dphi[{k}]/dt" for k in range(1, 25)]
+
+
+def _loop_dataset(model, t, I, V0, s0, y0, arrays, include_body, failure, *, dt_s, duration_s,
+                  seed, integrators, fb_steps, wall_s):
+    from modworm.engine.result import neural_dataset
+
+    system = model.nervous_system
+    T_done = arrays["V"].shape[0] + 1
+    V = np.concatenate([V0[None], arrays["V"]])
+    s = np.concatenate([s0[None], arrays["s"]])
+    Vth0 = np.asarray(system.resting_potential_mV(jnp.asarray(I[0])))
+    Vth = np.concatenate([Vth0[None], arrays["Vth"]])
+    where, time_s = "", float("nan")
+    if failure is not None:
+        row, label = failure
+        var, _, col = label.partition("[")
+        col = int(col.rstrip("]")) if col else -1
+        if var == "body":
+            where = f"the body ({_BODY_LABELS[col]})"
+        elif var in ("V", "s", "Vth", "V_E") and col >= 0:
+            where = f"{var}[{system.neurons[col]}]"
+        else:
+            where = label
+        time_s = float(t[min(row + 1, len(t) - 1)])
+    nint, bint = integrators
+    config = {
+        "kind": "closed_loop" if include_body else "neural_with_feedback",
+        "model": model.config(),
+        "integrators": {"neural": type(nint).__name__, "neural_substeps": nint.substeps,
+                        "body": repr(bint)},
+        "feedback_steps": {"start_step": fb_steps[0], "delay_steps": fb_steps[1]},
+        "duration_s": duration_s, "dt_s": dt_s, "seed": seed,
+    }
+    status = "success" if failure is None else f"blew up at t = {time_s:.4f} s in {where}"
+    ds = neural_dataset(t[:T_done], system.neurons, V, s, Vth, I_ext=I[:T_done], config=config,
+                        status=status)
+    ds.attrs["title"] = "modworm closed-loop simulation"
+    ds.attrs["wall_s"] = wall_s
+    # forces at t_k were applied over [t_k, t_{k+1}]; the last row is the forces at the end
+    F = arrays["muscle_force"]
+    F_last = np.asarray(model.muscles.forces(model.muscles.init_state(),
+                                             jnp.asarray(V[-1] - Vth[-1])))
+    F = np.concatenate([F, F_last[None]])[:T_done]
+    labels = [f"D{k:02d}" for k in range(1, 25)] + [f"V{k:02d}" for k in range(1, 25)]
+    ds = ds.assign_coords(muscle=("muscle", np.array(labels)),
+                          side=("muscle", np.array(["dorsal"] * 24 + ["ventral"] * 24)))
+    ds["muscle_force"] = (("time", "muscle"), F, {"units": "body force units",
+                                                  "long_name": "muscle force"})
+    ds["V_E"] = (("time", "neuron"), np.concatenate([arrays["V_E"], np.zeros((1, system.n))]
+                                                     )[:T_done],
+                 {"units": "mV", "long_name": "superposed voltage (feedback + external)"})
+    if include_body:
+        from modworm.body import midline, segment_points
+
+        Y = np.concatenate([y0[None], arrays["body"]])[:T_done]
+        x1, y1, phi = Y[:, 0], Y[:, 1], Y[:, 2:26]
+        px, py = segment_points(phi, x1, y1)
+        mx, my = midline(np.asarray(px), np.asarray(py))
+        bu = {"units": "body units (segment length 1; body length 20.4)"}
+        ds = ds.assign_coords(segment=("segment", np.arange(1, 25)),
+                              midline_point=("midline_point", np.arange(192)))
+        ds["x"] = (("time", "segment"), np.asarray(px), {**bu, "long_name": "body point x"})
+        ds["y"] = (("time", "segment"), np.asarray(py), {**bu, "long_name": "body point y"})
+        ds["phi"] = (("time", "segment"), phi, {"units": "rad", "long_name": "segment angle"})
+        ds["body_state"] = (("time", "body_variable"), Y, {"long_name": "body state (x1, y1, "
+                            "24 angles, their 26 velocities)"})
+        ds["midline_x"] = (("time", "midline_point"), np.asarray(mx),
+                           {**bu, "long_name": "smoothed midline x (σ = 5 samples in time)"})
+        ds["midline_y"] = (("time", "midline_point"), np.asarray(my),
+                           {**bu, "long_name": "smoothed midline y (σ = 5 samples in time)"})
+    return ds, where, time_s
+
+
+# ------------------------------------------------------------------------------ open loop
+@eqx.filter_jit
+def _body_scan(bint, bstate, y0, forces, dt_s):
+    def step(y, f):
+        y, _ = bint.step(bstate, y, f, dt_s)
+        return y, y
+
+    return __import__("jax").lax.scan(step, y0, forces)[1]
+
+
+def simulate_body(
+    body,
+    forces: np.ndarray,
+    *,
+    dt_s: float = 0.01,
+    body0: np.ndarray | None = None,
+    body_integrator=None,
+) -> xr.Dataset:
+    """Drive the body alone with muscle forces on the grid (open loop).
+
+    ``forces`` (T, 48), dorsal then ventral; row k is held over ``[t_k, t_{k+1}]``.
+    Used for a body driven by a recorded neural run (see :func:`body_forces_from_neural`)
+    and for the "wave force on the body directly" comparison (MODEL.md §7).
+    """
+    ensure_x64()
+    from modworm.body import initial_state, midline, segment_points
+
+    F = _check_rows(forces, (np.shape(forces)[0], 48), "forces")
+    T = F.shape[0]
+    if T < 2:
+        raise ModwormError("forces must cover at least two grid steps (T ≥ 2).")
+    y0 = np.asarray(initial_state() if body0 is None else body0, float).reshape(-1)
+    if y0.shape != (52,):
+        raise ModwormError(f"body0 must hold 52 values; got shape {np.shape(body0)}.")
+    bint = body_integrator or _default_body_integrator()
+    Y = np.asarray(_body_scan(bint, bint.init(body), jnp.asarray(y0), jnp.asarray(F[:-1]), dt_s))
+    Y = np.concatenate([y0[None], Y])
+    from modworm.engine._chunks import first_nonfinite
+
+    bad = first_nonfinite({"body": Y})
+    if bad is not None:
+        row = bad[0]
+        raise SimulationBlowUpError(
+            f"the body became non-finite at t = {row * dt_s:.4f} s in "
+            f"{_BODY_LABELS[int(bad[1].split('[')[1].rstrip(']'))]}; reduce the forces or check "
+            "the body parameters.", time_s=row * dt_s, where=bad[1], partial=None)
+    t = np.arange(T) * dt_s
+    x1, y1, phi = Y[:, 0], Y[:, 1], Y[:, 2:26]
+    px, py = segment_points(phi, x1, y1)
+    mx, my = midline(np.asarray(px), np.asarray(py))
+    labels = [f"D{k:02d}" for k in range(1, 25)] + [f"V{k:02d}" for k in range(1, 25)]
+    bu = {"units": "body units (segment length 1; body length 20.4)"}
+    return xr.Dataset(
+        {
+            "x": (("time", "segment"), np.asarray(px), bu),
+            "y": (("time", "segment"), np.asarray(py), bu),
+            "phi": (("time", "segment"), phi, {"units": "rad"}),
+            "midline_x": (("time", "midline_point"), np.asarray(mx), bu),
+            "midline_y": (("time", "midline_point"), np.asarray(my), bu),
+            "muscle_force": (("time", "muscle"), F, {"units": "body force units"}),
+            "body_state": (("time", "body_variable"), Y),
+        },
+        coords={"time": ("time", t, {"units": "s"}), "segment": np.arange(1, 25),
+                "midline_point": np.arange(192), "muscle": labels,
+                "side": ("muscle", ["dorsal"] * 24 + ["ventral"] * 24)},
+        attrs={"title": "modworm body driven by given forces"},
+    )
+
+
+def body_forces_from_neural(model: WormModel, neural: xr.Dataset) -> np.ndarray:
+    """Muscle forces (T, 48) produced by a recorded neural run (its ΔV = V − Vth)."""
+    import jax
+
+    dV = (neural["V"] - neural["Vth"]).sel(neuron=list(model.nervous_system.neurons)).values
+    muscles = model.muscles
+
+    def step(state, d):
+        state, f = muscles.step(state, d, float(neural.time[1] - neural.time[0]))
+        return state, f
+
+    _, F = jax.lax.scan(step, muscles.init_state(), jnp.asarray(dV))
+    return np.asarray(F)
+
+
+# ------------------------------------------------------------------------------ CLI glue
+def build_model_from_cli(args, build_system, build_stimulus):
+    """The model, stimulus and initial state described by ``modworm run`` options."""
+    from modworm.body import Body, Fluid
+    from modworm.feedback import ProprioceptiveFeedback
+    from modworm.muscle import MuscleMap, StaticMuscles
+
+    system = build_system(args)
+    if not args.preset:
+        args.preset = args.preset_name
+    stim = build_stimulus(args, system.neurons)
+    mm = MuscleMap.from_npz(args.muscle_map) if args.muscle_map else MuscleMap.public()
+    mm = mm.reorder(system.neurons)
+    fluid = Fluid.agar() if args.environment == "agar" else Fluid.water()
+    if args.viscosity is not None:
+        fluid = eqx.tree_at(lambda f: f.viscosity, fluid, jnp.asarray(args.viscosity))
+    fb = None if args.no_feedback else ProprioceptiveFeedback(
+        mm, gain=args.feedback_gain, delay_s=args.feedback_delay, start_s=args.feedback_start)
+    model = WormModel(nervous_system=system, muscle_map=mm, muscles=StaticMuscles(mm),
+                      body=Body(fluid=fluid), feedback=fb)
+    init: dict[str, Any] = {}
+    if args.initial:
+        from modworm.engine import load_initial_state
+
+        init["V0"], init["s0"] = load_initial_state(args.initial, system.neurons)
+    if args.body_initial:
+        from modworm.io import load_npz
+
+        z = load_npz(args.body_initial, what="body initial-state file", required=("body0",))
+        init["body0"] = z["body0"]
+    return model, stim, init
+
+
+# ------------------------------------------------------------------------------ benchmark
+def bench_loop_rows(durations_s, *, scipy: bool = True, scipy_duration_s: float = 1.0):
+    """Rows of ``modworm bench loop``: our loop vs a SciPy reference loop."""
+    from modworm.stimulus import preset
+
+    model = default_model()
+    stim = preset("gentle_posterior")
+    t0 = time.perf_counter()
+    simulate_model(model, duration_s=1.0, stimulus=stim)
+    first = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    simulate_model(model, duration_s=1.0, stimulus=stim)
+    compile_s = first - (time.perf_counter() - t0)
+    rows = []
+    for d in durations_s:
+        t0 = time.perf_counter()
+        simulate_model(model, duration_s=float(d), stimulus=stim)
+        wall = time.perf_counter() - t0
+        rows.append({"case": "modworm closed loop", "duration_s": float(d), "wall_s": wall,
+                     "x_real_time": float(d) / wall, "compile_s": compile_s})
+    if scipy:
+        from modworm.engine.scipy_loop import scipy_reference_loop
+
+        r = scipy_reference_loop(model, duration_s=scipy_duration_s, stimulus=stim)
+        ours = rows[0]["x_real_time"]
+        x = scipy_duration_s / r["wall_s"]
+        rows.append({"case": "SciPy loop (LSODA rtol 1e-7 + RK45 rtol 2.5e-6)",
+                     "duration_s": scipy_duration_s, "wall_s": r["wall_s"], "x_real_time": x,
+                     "modworm_speedup": ours / x})
+    return rows
