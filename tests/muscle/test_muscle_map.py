@@ -50,14 +50,22 @@ def test_rows_are_matched_by_name(tmp_path):
         f"{MUSCLE_NAMES[i][:3]}{int(MUSCLE_NAMES[i][3:])}" if i % 3 else MUSCLE_NAMES[i]
         for i in perm
     ]
-    p = _save(tmp_path / "perm.npz", neurons=np.array(m.neurons), muscles=np.array(names),
-              map=m.weights[perm])
+    p = _save(
+        tmp_path / "perm.npz",
+        neurons=np.array(m.neurons),
+        muscles=np.array(names),
+        map=m.weights[perm],
+    )
     back = MuscleMap.from_npz(p)
     np.testing.assert_array_equal(back.weights, m.weights)
     # a file without the (non-existent) MVL24 row gets a zero row
     keep = [i for i in range(96) if MUSCLE_NAMES[i] != "MVL24"]
-    p = _save(tmp_path / "95.npz", neurons=np.array(m.neurons),
-              muscles=np.array([MUSCLE_NAMES[i] for i in keep]), map=m.weights[keep])
+    p = _save(
+        tmp_path / "95.npz",
+        neurons=np.array(m.neurons),
+        muscles=np.array([MUSCLE_NAMES[i] for i in keep]),
+        map=m.weights[keep],
+    )
     back = MuscleMap.from_npz(p)
     np.testing.assert_array_equal(back.weights, m.weights)
 
@@ -86,27 +94,34 @@ def test_from_npz_muscle_name_errors(tmp_path):
     m = _tiny()
     names = list(MUSCLE_NAMES)
     names[5] = "MDX03"
-    p = _save(tmp_path / "a.npz", neurons=np.array(m.neurons), muscles=np.array(names),
-              map=m.weights)
+    p = _save(
+        tmp_path / "a.npz", neurons=np.array(m.neurons), muscles=np.array(names), map=m.weights
+    )
     with pytest.raises(UnknownNameError, match="MDX03"):
         MuscleMap.from_npz(p)
     names = list(MUSCLE_NAMES)
     names[5] = "MDL01"
-    p = _save(tmp_path / "b.npz", neurons=np.array(m.neurons), muscles=np.array(names),
-              map=m.weights)
+    p = _save(
+        tmp_path / "b.npz", neurons=np.array(m.neurons), muscles=np.array(names), map=m.weights
+    )
     with pytest.raises(ModwormError, match=r"\['MDL01'\] name more than one row"):
         MuscleMap.from_npz(p)
     w = m.weights.copy()
     w[MUSCLE_NAMES.index("MVL24"), 2] = 1.0
-    p = _save(tmp_path / "c.npz", neurons=np.array(m.neurons), muscles=np.array(MUSCLE_NAMES),
-              map=w)
+    p = _save(
+        tmp_path / "c.npz", neurons=np.array(m.neurons), muscles=np.array(MUSCLE_NAMES), map=w
+    )
     with pytest.raises(ModwormError, match="MVL24 does not exist"):
         MuscleMap.from_npz(p)
     p = _save(tmp_path / "d.npz", neurons=np.array(m.neurons), map=m.weights)
     with pytest.raises(ModwormError, match=r"lacks the array\(s\) \['muscles'\]"):
         MuscleMap.from_npz(p)
-    p = _save(tmp_path / "e.npz", neurons=np.array(m.neurons),
-              muscles=np.array(MUSCLE_NAMES[:90]), map=m.weights[:90])
+    p = _save(
+        tmp_path / "e.npz",
+        neurons=np.array(m.neurons),
+        muscles=np.array(MUSCLE_NAMES[:90]),
+        map=m.weights[:90],
+    )
     with pytest.raises(ModwormError, match="missing"):
         MuscleMap.from_npz(p)
 

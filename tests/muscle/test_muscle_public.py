@@ -12,8 +12,9 @@ from modworm.muscle import COOK2019_SCALE, WORMATLAS_SCALE, MuscleMap
 
 def _stats_line(name, s):
     return (
-        f"{name}: nnz {s.n_nonzero} (+{s.n_positive}/-{s.n_negative}), mean + {s.mean_positive:.3f}, "
-        f"mean - {s.mean_negative:.3f}, mean |row| {s.mean_abs_row_sum:.2f}, "
+        f"{name}: nnz {s.n_nonzero} (+{s.n_positive}/-{s.n_negative}), "
+        f"mean + {s.mean_positive:.3f}, mean - {s.mean_negative:.3f}, "
+        f"mean |row| {s.mean_abs_row_sum:.2f}, "
         f"max |row| {s.max_abs_row_sum:.1f}, neurons {s.n_neurons_connected}"
     )
 
@@ -42,9 +43,7 @@ def test_cook_values_are_scaled_counts():
     expected = counts * sign * motor * COOK2019_SCALE
     np.testing.assert_allclose(MuscleMap.public("cook2019").weights, expected)
     m2 = MuscleMap.public("cook2019", scale=1.0, inhibitory_scale=2.0)
-    np.testing.assert_allclose(
-        m2.weights, counts * motor * np.where(cat.inhibitory, -2.0, 1.0)
-    )
+    np.testing.assert_allclose(m2.weights, counts * motor * np.where(cat.inhibitory, -2.0, 1.0))
     everyone = MuscleMap.public("cook2019", scale=1.0, motor_only=False)
     np.testing.assert_allclose(everyone.weights, counts * sign)
     assert everyone.statistics().n_neurons_connected > m2.statistics().n_neurons_connected

@@ -121,12 +121,16 @@ def test_inputs_from_forces_inverts_activation():
 
 
 @pytest.mark.regression
-def test_parity_with_reference_closed_loop(reference_dir):
+@pytest.mark.parametrize("preset", ["gentle_posterior", "gentle_anterior"])
+def test_parity_with_reference_closed_loop(reference_dir, preset):
     """Forces from ΔV = V - Vth of the reference run match its muscle_force, row by row."""
-    neurons = [d["name"] for d in json.loads((reference_dir / "neurons.json").read_text())["neurons"]]
+    table = json.loads((reference_dir / "neurons.json").read_text())["neurons"]
+    neurons = [d["name"] for d in table]
     M = MuscleMap.from_npz(reference_dir / "muscle_map.npz").reorder(neurons)
-    run = np.load(reference_dir / "run_closed_loop_gentle_posterior_14s.npz")
-    dV = np.asarray(run["V"], dtype=np.float64) - np.asarray(run["Vth"], dtype=np.float64)
+    run = np.load(reference_dir / f"run_closed_loop_{preset}_14s.npz")
+    V = np.asarray(run["V"], dtype=np.float64)
+    Vth = np.asarray(run["Vth"], dtype=np.float64)
+    dV = V - Vth
     ref = run["muscle_force"]
     F = np.asarray(StaticMuscles(M).forces((), jnp.asarray(dV)))
     err = np.abs(F - ref)
@@ -137,9 +141,12 @@ def test_parity_with_reference_closed_loop(reference_dir):
         f"max |ΔF| {err.max():.3g} ({err.max() / 6000:.2e} of 6000), relative rms {rel_rms:.2e}, "
         f"max relative error where F_ref > 60: {max_rel_big:.2e}"
     )
-    # V is stored in float32 (V ~ 1e3 mV, ΔV = V - Vth loses digits): near the rectification
-    # threshold this limits the agreement; forces agree to float32 rounding elsewhere.
-    assert err.max() < 5.0, report
+    # V and Vth are stored in float32 (V ~ 1e3 mV, so ΔV = V - Vth loses digits): one
+    # float32 ulp of V alone moves F by up to ~11 (posterior run), which bounds the parity.
+    ulp = np.asarray(StaticMuscles(M).forces((), jnp.asarray(V * (1 + 2.0**-24) - Vth)))
+    sensitivity = np.abs(ulp - F).max()
+    report += f"; F change for one float32 ulp of V: {sensitivity:.3g}"
+    assert err.max() < max(1.0, sensitivity), report
     assert rel_rms < 1e-5, report
     assert max_rel_big < 0.05, report
     # row k of muscle_force is computed from ΔV of row k (not k ± 1)

@@ -60,31 +60,37 @@ def scipy_reference_neural(
     t_grid = np.arange(T) * dt_s
     Vth_grid = np.asarray(system.resting_potential_mV(jnp.asarray(I_grid)))
 
-    def make(V_E):
-        def f(t, y, I, Vth):
-            dV, ds = system.derivatives(y[:n], y[n:], I, Vth, V_E)
-            return jnp.concatenate([dV, ds])
+    @jax.jit
+    def f(y, I, Vth, V_E):
+        dV, ds = system.derivatives(y[:n], y[n:], I, Vth, V_E)
+        return jnp.concatenate([dV, ds])
 
-        return jax.jit(f), jax.jit(jax.jacfwd(f, argnums=1))
+    jac = jax.jit(jax.jacfwd(f))
 
     def interp(t):
-        k = min(int(np.floor(t / dt_s)), T - 2) if T > 1 else 0
         if T == 1:
             return I_grid[0], Vth_grid[0]
+        k = min(int(np.floor(t / dt_s)), T - 2)
         w = (t - k * dt_s) / dt_s
-        return I_grid[k] + w * (I_grid[k + 1] - I_grid[k]), Vth_grid[k] + w * (
-            Vth_grid[k + 1] - Vth_grid[k]
+        return (
+            I_grid[k] + w * (I_grid[k + 1] - I_grid[k]),
+            Vth_grid[k] + w * (Vth_grid[k + 1] - Vth_grid[k]),
         )
 
     y = np.concatenate([np.asarray(V0_mV, float), np.asarray(s0, float)])
     t0 = time.perf_counter()
     nfev = njev = 0
     if V_E_grid_mV is None:
-        f, jac = make(0.0)
-        fun = lambda t, y: np.asarray(f(t, y, *interp(t)))  # noqa: E731
-        jfun = lambda t, y: np.asarray(jac(t, y, *interp(t)))  # noqa: E731
+        zero = jnp.zeros(n)
         sol = solve_ivp(
-            fun, (0.0, t_grid[-1]), y, method=method, t_eval=t_grid, rtol=rtol, atol=atol, jac=jfun
+            lambda t, y: np.asarray(f(y, *interp(t), zero)),
+            (0.0, t_grid[-1]),
+            y,
+            method=method,
+            t_eval=t_grid,
+            rtol=rtol,
+            atol=atol,
+            jac=lambda t, y: np.asarray(jac(y, *interp(t), zero)),
         )
         if not sol.success:
             raise RuntimeError(f"SciPy reference solve failed: {sol.message}")
@@ -92,30 +98,22 @@ def scipy_reference_neural(
         nfev, njev = sol.nfev, sol.njev
     else:
         V_E = np.asarray(V_E_grid_mV, float)
-        f, jac = make(0.0)
         Y = np.empty((T, 2 * n))
         Y[0] = y
-
-        def fe(t, y, ve):
-            return np.asarray(f(t, np.concatenate([y[:n] + 0 * ve, y[n:]]), *interp(t)))
-
         for k in range(T - 1):
             ve = jnp.asarray(V_E[k])
-            g = jax.jit(
-                lambda t, y, I, Vth, ve=ve: jnp.concatenate(
-                    system.derivatives(y[:n], y[n:], I, Vth, ve)
-                )
-            )
             sol = solve_ivp(
-                lambda t, y: np.asarray(g(t, y, *interp(t))),
+                lambda t, y, ve=ve: np.asarray(f(y, *interp(t), ve)),
                 (t_grid[k], t_grid[k + 1]),
                 Y[k],
                 method=method,
                 rtol=rtol,
                 atol=atol,
+                jac=lambda t, y, ve=ve: np.asarray(jac(y, *interp(t), ve)),
             )
             Y[k + 1] = sol.y[:, -1]
             nfev += sol.nfev
+            njev += sol.njev
     wall = time.perf_counter() - t0
     return {
         "t": t_grid,
