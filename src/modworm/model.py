@@ -32,6 +32,12 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
+#: Neural substeps per grid step in the closed loop. The feedback voltage V_E jumps at
+#: every grid time, which Crank–Nicolson damps slowly: measured against the reference
+#: closed loop (ΔV, forces, 14 s), 2 substeps give 1.4% / 17% error, 4 give 0.14% / 3.2%
+#: (docs/integrator.md).
+LOOP_NEURAL_SUBSTEPS = 4
+
 
 class WormModel(eqx.Module):
     """The whole animal.
@@ -231,7 +237,7 @@ def simulate_model(
     else:
         fb_steps, fb_matrix = (0, 0), None
 
-    nint = neural_integrator or CrankNicolsonStaggered()
+    nint = neural_integrator or CrankNicolsonStaggered(substeps=LOOP_NEURAL_SUBSTEPS)
     bint = body_integrator or _default_body_integrator()
     fine = CrankNicolsonStaggered(substeps=max(STARTUP_SUBSTEPS, nint.substeps), rtol=nint.rtol,
                                   atol_mV=nint.atol_mV, max_iter=nint.max_iter)

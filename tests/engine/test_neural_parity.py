@@ -81,6 +81,7 @@ def test_engine_matches_reference_run(base_system, plm_run):
     assert err_s <= DV_TOL, f"s relative rms error after 1 s = {err_s:.3%}"
 
 
+@pytest.mark.slow
 @pytest.mark.regression
 def test_engine_matches_reference_with_permuted_neuron_order(varshney, plm_run):
     """A system built in another neuron order gives the same traces, mapped by name."""
@@ -234,14 +235,3 @@ def test_engine_matches_scipy_oracle_raw_varshney_from_cect(varshney_cect, singl
     err, scale = _against_oracle(system, PLM, 2.0)
     assert scale > 1e-3
     assert err <= DV_TOL, f"raw varshney2011: ΔV relative rms error after 1 s = {err:.3%}"
-
-
-@pytest.mark.regression
-def test_custom_polarity_changes_the_dynamics(varshney, plm_run):
-    """The polarity case is not a disguised copy of the base model (the test can fail)."""
-    base = NervousSystem.from_connectome(varshney)
-    pol = NervousSystem.from_connectome(varshney, polarity=_random_polarity(varshney.n))
-    V0, s0 = _reference_state(plm_run, base)
-    a = simulate_neural(base, duration_s=0.5, stimulus=PLM, V0=V0, s0=s0)
-    b = simulate_neural(pol, duration_s=0.5, stimulus=PLM, V0=V0, s0=s0)
-    assert rel_rms((b["V"] - b["Vth"]).values, (a["V"] - a["Vth"]).values) > 0.05

@@ -21,8 +21,10 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 import jax.scipy.linalg as jsl
+from jax import lax
 from jaxtyping import Array, Float
 
+from modworm._jax import ensure_x64
 from modworm.body._operators import RodOperators, rod_operators
 from modworm.body._params import N_JOINTS, N_SEGMENTS, Body
 
@@ -33,6 +35,7 @@ __all__ = [
     "preferred_curvature",
     "rhs",
     "rhs_from_operators",
+    "segment_velocities",
     "split_state",
 ]
 
@@ -68,15 +71,16 @@ def preferred_curvature(ops: RodOperators, forces: Float[Array, "48"]) -> Float[
     return ops.curvature_scaling * kappa + ops.curvature_forcing
 
 
-def _segment_velocities(ops: RodOperators, c, s, xd1, yd1, phid):
-    """Velocities of the segment points along the reference chain."""
-    hh = ops.half_h[1:]
-    inc_x = -hh * (s[:-1] * phid[:-1] + s[1:] * phid[1:])
-    inc_y = hh * (c[:-1] * phid[:-1] + c[1:] * phid[1:])
-    zero = jnp.zeros(1, dtype=phid.dtype)
-    xd = xd1 + jnp.concatenate([zero, jnp.cumsum(inc_x)])
-    yd = yd1 + jnp.concatenate([zero, jnp.cumsum(inc_y)])
-    return xd, yd
+def segment_velocities(ops: RodOperators, c, s, xd1, yd1, phid):
+    """Velocities ``(ẋ_j, ẏ_j)`` of the 24 segment points along the reference chain.
+
+    .. math:: ẋ_j = ẋ_1 - \sum_{k=2}^{j} \frac{h_k}{2}(\sin φ_{k-1} φ̇_{k-1} + \sin φ_k φ̇_k)
+
+    (likewise ``ẏ_j`` with ``+cos``), the time derivative of the chain
+    ``x_j = x_{j-1} + (h_j/2)(cos φ_{j-1} + cos φ_j)`` of MODEL.md §5.
+    """
+    rel = ops.chain @ jnp.stack([s * phid, c * phid], axis=1)
+    return xd1 - rel[:, 0], yd1 + rel[:, 1]
 
 
 def fluid_force_density(ops: RodOperators, c, s, xd, yd):
@@ -84,18 +88,25 @@ def fluid_force_density(ops: RodOperators, c, s, xd, yd):
 
     .. math::
 
-        v_t = ẋ \\cos φ + ẏ \\sin φ, \\quad v_n = -ẋ \\sin φ + ẏ \\cos φ,\\\\
-        F_N = a ρ_f C_N |v_n| v_n + \\sqrt{8 ρ_f a μ |v_n|}\\, v_n, \\quad
-        F_T = 2.7 \\sqrt{2 ρ_f a μ |v_n|}\\, v_t,\\\\
-        W_x = -F_T \\cos φ + F_N \\sin φ, \\quad W_y = -F_T \\sin φ - F_N \\cos φ.
+        v_t = ẋ \cos φ + ẏ \sin φ, \quad v_n = -ẋ \sin φ + ẏ \cos φ,\\
+        F_N = a ρ_f C_N |v_n| v_n + \sqrt{8 ρ_f a μ |v_n|}\, v_n, \quad
+        F_T = 2.7 \sqrt{2 ρ_f a μ |v_n|}\, v_t,\\
+        W_x = -F_T \cos φ + F_N \sin φ, \quad W_y = -F_T \sin φ - F_N \cos φ.
     """
     vt = xd * c + yd * s
     vn = -xd * s + yd * c
     avn = jnp.abs(vn)
     sq = _safe_sqrt(avn)
-    f_n = ops.drag_n1 * avn * vn + ops.drag_n2 * sq * vn
+    f_n = (ops.drag_n1 * avn + ops.drag_n2 * sq) * vn
     f_t = ops.drag_t * sq * vt
     return -f_t * c + f_n * s, -f_t * s - f_n * c
+
+
+def _mass_matrix_cs(ops: RodOperators, hc, hs):
+    # diag(J) - P ∘ (ĥĥᵀ cos(φ_i - φ_j)); the outer products as one small matmul
+    # (measurably faster on XLA:CPU than broadcasting).
+    cs = jnp.stack([hc, hs])
+    return jnp.diag(ops.inertia_J) - ops.P * (cs.T @ cs)
 
 
 def mass_matrix(ops: RodOperators, phi: Float[Array, "24"]) -> Float[Array, "24 24"]:
@@ -103,51 +114,46 @@ def mass_matrix(ops: RodOperators, phi: Float[Array, "24"]) -> Float[Array, "24 
 
     Equals ``diag(J) - P ∘ (ĥ ĥᵀ cos(φ_i - φ_j))`` (symmetric positive definite).
     """
-    hc = ops.half_h * jnp.cos(phi)
-    hs = ops.half_h * jnp.sin(phi)
-    return jnp.diag(ops.inertia_J) - ops.P * (jnp.outer(hc, hc) + jnp.outer(hs, hs))
+    return _mass_matrix_cs(ops, ops.half_h * jnp.cos(phi), ops.half_h * jnp.sin(phi))
 
 
 def _moments(ops: RodOperators, phi, phid, kappa):
+    """``ΔM = (M_1, M_2 - M_1, …, M_23 - M_22, -M_23)`` (``M_24 = 0``)."""
     m = ops.bending_EI * (phi[1:] - phi[:-1] - kappa) + ops.damping_coef * (
         phid[1:] - phid[:-1]
     )
     return jnp.concatenate([m[:1], m[1:] - m[:-1], -m[-1:]])
 
 
-def _angular_rhs(ops: RodOperators, y, forces):
-    """Right-hand side ``r`` of ``𝒜(φ) φ̈ = r`` plus the pieces reused for ``ẍ1``."""
-    _, _, phi, xd1, yd1, phid = split_state(y)
-    c, s = jnp.cos(phi), jnp.sin(phi)
-    xd, yd = _segment_velocities(ops, c, s, xd1, yd1, phid)
-    wx, wy = fluid_force_density(ops, c, s, xd, yd)
-    kappa = preferred_curvature(ops, forces)
-    dm = _moments(ops, phi, phid, kappa)
-    hc, hs = ops.half_h * c, ops.half_h * s
-    u = phid * phid
-    r = (hs * (ops.P @ (hc * u)) - hc * (ops.P @ (hs * u)) + dm
-         + hc * (ops.Q @ (ops.h_over_m * wy)) - hs * (ops.Q @ (ops.h_over_m * wx)))
-    a_mat = jnp.diag(ops.inertia_J) - ops.P * (jnp.outer(hc, hc) + jnp.outer(hs, hs))
-    return r, a_mat, (c, s, u, wx, wy)
-
-
-def _assemble(ops: RodOperators, y, phidd, extras):
-    c, s, u, wx, wy = extras
-    xd1, yd1, phid = y[N_SEGMENTS + 2], y[N_SEGMENTS + 3], y[N_SEGMENTS + 4 :]
-    sum_m_cx = -ops.omega @ (s * phidd + c * u)
-    sum_m_cy = ops.omega @ (c * phidd - s * u)
-    xdd = (ops.h @ wx - sum_m_cx) / ops.total_mass
-    ydd = (ops.h @ wy - sum_m_cy) / ops.total_mass
-    return jnp.concatenate([jnp.stack([xd1, yd1]), phid, jnp.stack([xdd, ydd]), phidd])
-
-
 def rhs_from_operators(
     ops: RodOperators, y: Float[Array, "52"], forces: Float[Array, "48"]
 ) -> Float[Array, "52"]:
-    """:func:`rhs` with precomputed :class:`RodOperators` (the form integrators use)."""
-    r, a_mat, extras = _angular_rhs(ops, y, forces)
-    phidd = jsl.cho_solve(jsl.cho_factor(a_mat), r)
-    return _assemble(ops, y, phidd, extras)
+    """:func:`rhs` with precomputed :class:`RodOperators` (the form integrators use).
+
+    With ``ĥ_c = (h/2) cos φ``, ``ĥ_s = (h/2) sin φ``, ``u = φ̇²`` and ``q = (h/m) W``,
+    the right-hand side of the angular equation is
+    ``ĥ_s ∘ P(ĥ_c u) - ĥ_c ∘ P(ĥ_s u) + ΔM + ĥ_c ∘ Q q_y - ĥ_s ∘ Q q_x``, equal to
+    MODEL.md's ``(-G_c A⁺ H_s + G_s A⁺ H_c) φ̇² + ΔM + G_c A⁺ ΔW_y - G_s A⁺ ΔW_x``
+    (see :mod:`._operators`). The SPD system is solved by Cholesky.
+    """
+    n = N_SEGMENTS
+    phi, phid = y[2 : n + 2], y[n + 4 :]
+    c, s = jnp.cos(phi), jnp.sin(phi)
+    xd, yd = segment_velocities(ops, c, s, y[n + 2], y[n + 3], phid)
+    wx, wy = fluid_force_density(ops, c, s, xd, yd)
+    dm = _moments(ops, phi, phid, preferred_curvature(ops, forces))
+    hc, hs = ops.half_h * c, ops.half_h * s
+    u = phid * phid
+    pm = ops.P @ jnp.stack([hc * u, hs * u], axis=1)
+    qm = ops.Q @ jnp.stack([ops.h_over_m * wy, ops.h_over_m * wx], axis=1)
+    r = hs * pm[:, 0] - hc * pm[:, 1] + dm + hc * qm[:, 0] - hs * qm[:, 1]
+    chol = lax.linalg.cholesky(_mass_matrix_cs(ops, hc, hs), symmetrize_input=False)
+    phidd = jsl.cho_solve((chol, True), r)
+    # Σ m C̈ = (-ω·(s φ̈ + c u), ω·(c φ̈ - s u));  ẍ1 = (Σ h W - Σ m C̈)/Σ m
+    sm = ops.omega @ jnp.stack([s * phidd + c * u, c * phidd - s * u], axis=1)
+    hw = ops.h @ jnp.stack([wx, wy], axis=1)
+    acc = (hw + jnp.stack([sm[0], -sm[1]])) / ops.total_mass
+    return jnp.concatenate([y[n + 2 : n + 4], phid, acc, phidd])
 
 
 def rhs(body: Body, y: Float[Array, "52"], forces: Float[Array, "48"]) -> Float[Array, "52"]:
@@ -180,4 +186,5 @@ def rhs(body: Body, y: Float[Array, "52"], forces: Float[Array, "48"]) -> Float[
     :class:`RodMaterial`, :class:`Fluid`). Pure JAX: jit-, vmap- and grad-able.
     Inside a loop prefer an integrator, which forms the constant operators once.
     """
+    ensure_x64()
     return rhs_from_operators(rod_operators(body), jnp.asarray(y), jnp.asarray(forces))

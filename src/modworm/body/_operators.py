@@ -54,6 +54,10 @@ class RodOperators(eqx.Module):
         ``C_j = Σ_{k=2}^{j} (h_k/2)(cos φ_{k-1} + cos φ_k)``.
     h_over_m:
         ``h/m`` (fluid force per unit length → acceleration).
+    chain:
+        ``C`` with ``Ċ_j = Σ_{k=2}^{j} (h_k/2)(g_{k-1} + g_k) = (C g)_j`` (24 × 24, lower
+        triangular): the velocity of segment ``j`` relative to segment 1 along the
+        reference chain is ``(-C (sin φ ∘ φ̇), C (cos φ ∘ φ̇))``.
     kappa_num, kappa_den0, h2:
         Muscle-to-curvature map pieces at the joints: ``4 w``, ``8 v w²`` and ``h²``.
     curvature_scaling, curvature_forcing:
@@ -74,6 +78,7 @@ class RodOperators(eqx.Module):
     Q: Float[Array, "24 24"]
     omega: Float[Array, "24"]
     h_over_m: Float[Array, "24"]
+    chain: Float[Array, "24 24"]
     kappa_num: Float[Array, "23"]
     kappa_den0: Float[Array, "23"]
     h2: Float[Array, "23"]
@@ -138,6 +143,12 @@ def rod_operators(body: Body) -> RodOperators:
     coef = jnp.concatenate([jnp.zeros(1), h[1:] / 2.0 * tail_mass[1:], jnp.zeros(1)])
     omega = coef[:-1] + coef[1:]
 
+    # chain[j, k]: weight of g_k in Σ_{i=1}^{j} (h_i/2)(g_{i-1} + g_i)  (0-based i, j, k)
+    lower = jnp.tril(jnp.ones((n, n)))  # lower[j, i] = 1 for i <= j
+    step = jnp.concatenate([jnp.zeros(1), h[1:] / 2.0])  # (h_i/2) for i >= 1, 0 for i = 0
+    incr = jnp.diag(step) + jnp.diag(step[1:], -1)  # row i: (h_i/2)(e_{i-1} + e_i)
+    chain = lower @ incr
+
     rho_f = jnp.asarray(fl.density, dtype=float)
     mu = jnp.asarray(fl.viscosity, dtype=float)
     c_n = jnp.asarray(fl.drag_coefficient_normal_dimless, dtype=float)
@@ -153,6 +164,7 @@ def rod_operators(body: Body) -> RodOperators:
         Q=Q,
         omega=omega,
         h_over_m=h / mass,
+        chain=chain,
         kappa_num=4.0 * w[:-1],
         kappa_den0=8.0 * stiffness_v[:-1] * w[:-1] ** 2,
         h2=h[:-1] ** 2,

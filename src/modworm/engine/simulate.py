@@ -27,7 +27,7 @@ log = logging.getLogger(__name__)
 #: the network's operating point (thousands of mV for stimulated neurons) within it.
 STARTUP_S = 0.2
 #: Substeps per grid step during the start-up phase.
-STARTUP_SUBSTEPS = 16
+STARTUP_SUBSTEPS = 8
 
 
 def load_initial_state(path: str | Path, neurons) -> tuple[np.ndarray, np.ndarray]:
@@ -114,7 +114,7 @@ def simulate_neural(
     ---------------
     integrator:
         Default :class:`CrankNicolsonStaggered` (h = dt/2); the first ``startup_s`` seconds
-        use 16 substeps per grid step (the initial transient is violent).
+        use 8 substeps per grid step (the initial transient is violent).
     chunk_s:
         Simulated seconds per compiled chunk (progress and blow-up checks between chunks).
     progress:
