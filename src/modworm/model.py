@@ -66,8 +66,10 @@ class WormModel(eqx.Module):
 
     def replace(self, **changes: Any) -> WormModel:
         """A copy with some systems replaced."""
-        fields = {k: getattr(self, k) for k in ("nervous_system", "muscle_map", "muscles",
-                                                 "body", "feedback")}
+        fields = {
+            k: getattr(self, k)
+            for k in ("nervous_system", "muscle_map", "muscles", "body", "feedback")
+        }
         fields.update(changes)
         return WormModel(**fields)
 
@@ -79,7 +81,9 @@ class WormModel(eqx.Module):
             "muscle_map": str(getattr(self.muscle_map, "provenance", "custom")),
             "muscles": type(self.muscles).__name__,
             "body": _body_config(self.body),
-            "feedback": None if fb is None else {
+            "feedback": None
+            if fb is None
+            else {
                 "gain": float(np.asarray(fb.gain)),
                 "delay_s": float(fb.delay_s),
                 "start_s": float(fb.start_s),
@@ -137,8 +141,9 @@ def _check_rows(a, shape, what):
 
     a = check_finite_array(np.asarray(a, dtype=float), what)
     if a.shape != shape:
-        raise ModwormError(f"{what} must have shape {shape} (time × values on the run's grid); "
-                           f"got {a.shape}.")
+        raise ModwormError(
+            f"{what} must have shape {shape} (time × values on the run's grid); got {a.shape}."
+        )
     return a
 
 
@@ -198,7 +203,7 @@ def simulate_model(
     from modworm.engine._chunks import first_nonfinite, run_in_chunks
     from modworm.engine._grid import (
         check_finite_array,
-        random_initial_state,
+        initial_neural_state,
         stimulus_grid,
         time_grid,
     )
@@ -210,18 +215,17 @@ def simulate_model(
     t = time_grid(duration_s, dt_s)
     T = len(t)
     I = stimulus_grid(stimulus, system.neurons, t)
-    VE = np.zeros((T, n)) if external_voltage_mV is None else _check_rows(
-        external_voltage_mV, (T, n), "external_voltage_mV")
-    F = np.zeros((T, 48)) if external_forces is None else _check_rows(
-        external_forces, (T, 48), "external_forces")
-    if V0 is None or s0 is None:
-        rV, rs = random_initial_state(n, seed)
-        V0 = rV if V0 is None else V0
-        s0 = rs if s0 is None else s0
-    V0 = check_finite_array(np.asarray(V0, float).reshape(-1), "V0")
-    s0 = check_finite_array(np.asarray(s0, float).reshape(-1), "s0")
-    if V0.shape != (n,) or s0.shape != (n,):
-        raise ModwormError(f"V0 and s0 must have shape ({n},); got {V0.shape} and {s0.shape}.")
+    VE = (
+        np.zeros((T, n))
+        if external_voltage_mV is None
+        else _check_rows(external_voltage_mV, (T, n), "external_voltage_mV")
+    )
+    F = (
+        np.zeros((T, 48))
+        if external_forces is None
+        else _check_rows(external_forces, (T, 48), "external_forces")
+    )
+    V0, s0 = initial_neural_state(V0, s0, n, seed)
     y0 = np.asarray(initial_state() if body0 is None else body0, dtype=float).reshape(-1)
     if y0.shape != (52,):
         raise ModwormError(
@@ -239,8 +243,12 @@ def simulate_model(
 
     nint = neural_integrator or CrankNicolsonStaggered(substeps=LOOP_NEURAL_SUBSTEPS)
     bint = body_integrator or _default_body_integrator()
-    fine = CrankNicolsonStaggered(substeps=max(STARTUP_SUBSTEPS, nint.substeps), rtol=nint.rtol,
-                                  atol_mV=nint.atol_mV, max_iter=nint.max_iter)
+    fine = CrankNicolsonStaggered(
+        substeps=max(STARTUP_SUBSTEPS, nint.substeps),
+        rtol=nint.rtol,
+        atol_mV=nint.atol_mV,
+        max_iter=nint.max_iter,
+    )
     ops = _prepare(nint, system, dt_s)
     bstate = bint.init(model.body)
     muscles = model.muscles
@@ -254,9 +262,23 @@ def simulate_model(
 
     def chunk(integ, integ_ops, carry, start, length):
         I_rows, VE_rows, F_rows = rows(start, length)
-        return loop_chunk(integ, bint, system, integ_ops, muscles, bstate, fb_matrix, fb_steps,
-                          dt_s, carry, I_rows, VE_rows, F_rows, jnp.asarray(start),
-                          include_body)
+        return loop_chunk(
+            integ,
+            bint,
+            system,
+            integ_ops,
+            muscles,
+            bstate,
+            fb_matrix,
+            fb_steps,
+            dt_s,
+            carry,
+            I_rows,
+            VE_rows,
+            F_rows,
+            jnp.asarray(start),
+            include_body,
+        )
 
     pieces: dict[str, list[np.ndarray]] = {}
     failure = None
@@ -291,8 +313,15 @@ def simulate_model(
             return chunk(nint, ops, c, start, chunk_len)
 
         _, out, fail = run_in_chunks(
-            chunk_fn, carry, T - 1 - done, chunk_len, lambda st, ln: start0 + st,
-            dt_s=dt_s, progress=progress, t_offset_steps=done, total_steps=T - 1,
+            chunk_fn,
+            carry,
+            T - 1 - done,
+            chunk_len,
+            lambda st, ln: start0 + st,
+            dt_s=dt_s,
+            progress=progress,
+            t_offset_steps=done,
+            total_steps=T - 1,
         )
         for k, v in out.items():
             pieces.setdefault(k, []).append(v)
@@ -300,33 +329,68 @@ def simulate_model(
             failure = (done + fail[0], fail[1])
     wall = time.perf_counter() - t_start
     arrays = {k: np.concatenate(v, axis=0) for k, v in pieces.items()}
-    ds, where, time_s = _loop_dataset(model, t, I, V0, s0, y0, arrays, include_body, failure,
-                                      dt_s=dt_s, duration_s=duration_s, seed=seed,
-                                      integrators=(nint, bint), fb_steps=fb_steps, wall_s=wall)
+    ds, where, time_s = _loop_dataset(
+        model,
+        t,
+        I,
+        V0,
+        s0,
+        y0,
+        arrays,
+        include_body,
+        failure,
+        dt_s=dt_s,
+        duration_s=duration_s,
+        seed=seed,
+        integrators=(nint, bint),
+        fb_steps=fb_steps,
+        wall_s=wall,
+    )
     if failure is not None:
         saved = None
         if blowup_path is not None:
             from modworm.engine import save_dataset
 
             saved = save_dataset(ds, blowup_path)
-        msg = (f"the simulation became non-finite at t = {time_s:.4f} s in {where}; the "
-               f"{ds.sizes['time']} grid steps before were kept"
-               + (f" and saved to {str(saved)!r}" if saved else "")
-               + ". Check the stimulus, forces and body parameters (e.g. viscosity, segment "
-                 "lengths), or use a smaller dt.")
+        msg = (
+            f"the simulation became non-finite at t = {time_s:.4f} s in {where}; the "
+            f"{ds.sizes['time']} grid steps before were kept"
+            + (f" and saved to {str(saved)!r}" if saved else "")
+            + ". Check the stimulus, forces and body parameters (e.g. viscosity, segment "
+            "lengths), or use a smaller dt."
+        )
         if throw:
-            raise SimulationBlowUpError(msg, time_s=time_s, where=where, partial=ds,
-                                        saved_to=saved)
+            raise SimulationBlowUpError(msg, time_s=time_s, where=where, partial=ds, saved_to=saved)
         log.warning(msg)
     return ds
 
 
-_BODY_LABELS = ["x1", "y1"] + [f"phi[{k}]" for k in range(1, 25)] + ["dx1/dt", "dy1/dt"] + [
-    f"dphi[{k}]/dt" for k in range(1, 25)]
+_BODY_LABELS = (
+    ["x1", "y1"]
+    + [f"phi[{k}]" for k in range(1, 25)]
+    + ["dx1/dt", "dy1/dt"]
+    + [f"dphi[{k}]/dt" for k in range(1, 25)]
+)
 
 
-def _loop_dataset(model, t, I, V0, s0, y0, arrays, include_body, failure, *, dt_s, duration_s,
-                  seed, integrators, fb_steps, wall_s):
+def _loop_dataset(
+    model,
+    t,
+    I,
+    V0,
+    s0,
+    y0,
+    arrays,
+    include_body,
+    failure,
+    *,
+    dt_s,
+    duration_s,
+    seed,
+    integrators,
+    fb_steps,
+    wall_s,
+):
     from modworm.engine.result import neural_dataset
 
     system = model.nervous_system
@@ -351,29 +415,43 @@ def _loop_dataset(model, t, I, V0, s0, y0, arrays, include_body, failure, *, dt_
     config = {
         "kind": "closed_loop" if include_body else "neural_with_feedback",
         "model": model.config(),
-        "integrators": {"neural": type(nint).__name__, "neural_substeps": nint.substeps,
-                        "body": repr(bint)},
+        "integrators": {
+            "neural": type(nint).__name__,
+            "neural_substeps": nint.substeps,
+            "body": repr(bint),
+        },
         "feedback_steps": {"start_step": fb_steps[0], "delay_steps": fb_steps[1]},
-        "duration_s": duration_s, "dt_s": dt_s, "seed": seed,
+        "duration_s": duration_s,
+        "dt_s": dt_s,
+        "seed": seed,
     }
     status = "success" if failure is None else f"blew up at t = {time_s:.4f} s in {where}"
-    ds = neural_dataset(t[:T_done], system.neurons, V, s, Vth, I_ext=I[:T_done], config=config,
-                        status=status)
+    ds = neural_dataset(
+        t[:T_done], system.neurons, V, s, Vth, I_ext=I[:T_done], config=config, status=status
+    )
     ds.attrs["title"] = "modworm closed-loop simulation"
     ds.attrs["wall_s"] = wall_s
     # forces at t_k were applied over [t_k, t_{k+1}]; the last row is the forces at the end
     F = arrays["muscle_force"]
-    F_last = np.asarray(model.muscles.forces(model.muscles.init_state(),
-                                             jnp.asarray(V[-1] - Vth[-1])))
+    F_last = np.asarray(
+        model.muscles.forces(model.muscles.init_state(), jnp.asarray(V[-1] - Vth[-1]))
+    )
     F = np.concatenate([F, F_last[None]])[:T_done]
     labels = [f"D{k:02d}" for k in range(1, 25)] + [f"V{k:02d}" for k in range(1, 25)]
-    ds = ds.assign_coords(muscle=("muscle", np.array(labels)),
-                          side=("muscle", np.array(["dorsal"] * 24 + ["ventral"] * 24)))
-    ds["muscle_force"] = (("time", "muscle"), F, {"units": "body force units",
-                                                  "long_name": "muscle force"})
-    ds["V_E"] = (("time", "neuron"), np.concatenate([arrays["V_E"], np.zeros((1, system.n))]
-                                                     )[:T_done],
-                 {"units": "mV", "long_name": "superposed voltage (feedback + external)"})
+    ds = ds.assign_coords(
+        muscle=("muscle", np.array(labels)),
+        side=("muscle", np.array(["dorsal"] * 24 + ["ventral"] * 24)),
+    )
+    ds["muscle_force"] = (
+        ("time", "muscle"),
+        F,
+        {"units": "body force units", "long_name": "muscle force"},
+    )
+    ds["V_E"] = (
+        ("time", "neuron"),
+        np.concatenate([arrays["V_E"], np.zeros((1, system.n))])[:T_done],
+        {"units": "mV", "long_name": "superposed voltage (feedback + external)"},
+    )
     if include_body:
         from modworm.body import midline, segment_points
 
@@ -382,17 +460,27 @@ def _loop_dataset(model, t, I, V0, s0, y0, arrays, include_body, failure, *, dt_
         px, py = segment_points(phi, x1, y1)
         mx, my = midline(np.asarray(px), np.asarray(py))
         bu = {"units": "body units (segment length 1; body length 20.4)"}
-        ds = ds.assign_coords(segment=("segment", np.arange(1, 25)),
-                              midline_point=("midline_point", np.arange(192)))
+        ds = ds.assign_coords(
+            segment=("segment", np.arange(1, 25)), midline_point=("midline_point", np.arange(192))
+        )
         ds["x"] = (("time", "segment"), np.asarray(px), {**bu, "long_name": "body point x"})
         ds["y"] = (("time", "segment"), np.asarray(py), {**bu, "long_name": "body point y"})
         ds["phi"] = (("time", "segment"), phi, {"units": "rad", "long_name": "segment angle"})
-        ds["body_state"] = (("time", "body_variable"), Y, {"long_name": "body state (x1, y1, "
-                            "24 angles, their 26 velocities)"})
-        ds["midline_x"] = (("time", "midline_point"), np.asarray(mx),
-                           {**bu, "long_name": "smoothed midline x (σ = 5 samples in time)"})
-        ds["midline_y"] = (("time", "midline_point"), np.asarray(my),
-                           {**bu, "long_name": "smoothed midline y (σ = 5 samples in time)"})
+        ds["body_state"] = (
+            ("time", "body_variable"),
+            Y,
+            {"long_name": "body state (x1, y1, 24 angles, their 26 velocities)"},
+        )
+        ds["midline_x"] = (
+            ("time", "midline_point"),
+            np.asarray(mx),
+            {**bu, "long_name": "smoothed midline x (σ = 5 samples in time)"},
+        )
+        ds["midline_y"] = (
+            ("time", "midline_point"),
+            np.asarray(my),
+            {**bu, "long_name": "smoothed midline y (σ = 5 samples in time)"},
+        )
     return ds, where, time_s
 
 
@@ -441,7 +529,11 @@ def simulate_body(
         raise SimulationBlowUpError(
             f"the body became non-finite at t = {row * dt_s:.4f} s in "
             f"{_BODY_LABELS[int(bad[1].split('[')[1].rstrip(']'))]}; reduce the forces or check "
-            "the body parameters.", time_s=row * dt_s, where=bad[1], partial=None)
+            "the body parameters.",
+            time_s=row * dt_s,
+            where=bad[1],
+            partial=None,
+        )
     t = np.arange(T) * dt_s
     x1, y1, phi = Y[:, 0], Y[:, 1], Y[:, 2:26]
     px, py = segment_points(phi, x1, y1)
@@ -458,9 +550,13 @@ def simulate_body(
             "muscle_force": (("time", "muscle"), F, {"units": "body force units"}),
             "body_state": (("time", "body_variable"), Y),
         },
-        coords={"time": ("time", t, {"units": "s"}), "segment": np.arange(1, 25),
-                "midline_point": np.arange(192), "muscle": labels,
-                "side": ("muscle", ["dorsal"] * 24 + ["ventral"] * 24)},
+        coords={
+            "time": ("time", t, {"units": "s"}),
+            "segment": np.arange(1, 25),
+            "midline_point": np.arange(192),
+            "muscle": labels,
+            "side": ("muscle", ["dorsal"] * 24 + ["ventral"] * 24),
+        },
         attrs={"title": "modworm body driven by given forces"},
     )
 
@@ -496,10 +592,20 @@ def build_model_from_cli(args, build_system, build_stimulus):
     fluid = Fluid.agar() if args.environment == "agar" else Fluid.water()
     if args.viscosity is not None:
         fluid = eqx.tree_at(lambda f: f.viscosity, fluid, jnp.asarray(args.viscosity))
-    fb = None if args.no_feedback else ProprioceptiveFeedback(
-        mm, gain=args.feedback_gain, delay_s=args.feedback_delay, start_s=args.feedback_start)
-    model = WormModel(nervous_system=system, muscle_map=mm, muscles=StaticMuscles(mm),
-                      body=Body(fluid=fluid), feedback=fb)
+    fb = (
+        None
+        if args.no_feedback
+        else ProprioceptiveFeedback(
+            mm, gain=args.feedback_gain, delay_s=args.feedback_delay, start_s=args.feedback_start
+        )
+    )
+    model = WormModel(
+        nervous_system=system,
+        muscle_map=mm,
+        muscles=StaticMuscles(mm),
+        body=Body(fluid=fluid),
+        feedback=fb,
+    )
     init: dict[str, Any] = {}
     if args.initial:
         from modworm.engine import load_initial_state
@@ -531,15 +637,28 @@ def bench_loop_rows(durations_s, *, scipy: bool = True, scipy_duration_s: float 
         t0 = time.perf_counter()
         simulate_model(model, duration_s=float(d), stimulus=stim)
         wall = time.perf_counter() - t0
-        rows.append({"case": "modworm closed loop", "duration_s": float(d), "wall_s": wall,
-                     "x_real_time": float(d) / wall, "compile_s": compile_s})
+        rows.append(
+            {
+                "case": "modworm closed loop",
+                "duration_s": float(d),
+                "wall_s": wall,
+                "x_real_time": float(d) / wall,
+                "compile_s": compile_s,
+            }
+        )
     if scipy:
         from modworm.engine.scipy_loop import scipy_reference_loop
 
         r = scipy_reference_loop(model, duration_s=scipy_duration_s, stimulus=stim)
         ours = rows[0]["x_real_time"]
         x = scipy_duration_s / r["wall_s"]
-        rows.append({"case": "SciPy loop (LSODA rtol 1e-7 + RK45 rtol 2.5e-6)",
-                     "duration_s": scipy_duration_s, "wall_s": r["wall_s"], "x_real_time": x,
-                     "modworm_speedup": ours / x})
+        rows.append(
+            {
+                "case": "SciPy loop (LSODA rtol 1e-7 + RK45 rtol 2.5e-6)",
+                "duration_s": scipy_duration_s,
+                "wall_s": r["wall_s"],
+                "x_real_time": x,
+                "modworm_speedup": ours / x,
+            }
+        )
     return rows

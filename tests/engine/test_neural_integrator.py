@@ -19,7 +19,7 @@ from modworm._errors import ModwormError
 from modworm.engine._grid import stimulus_grid, time_grid
 from modworm.engine.neural_integrator import CrankNicolsonStaggered
 from modworm.engine.scipy_reference import scipy_reference_neural
-from modworm.engine.simulate import simulate_neural
+from modworm.engine.simulate import STARTUP_SUBSTEPS, simulate_neural
 from modworm.neural.parameters import NeuralParameters
 from modworm.neural.system import NervousSystem
 from modworm.stimulus import Constant, Periodic
@@ -183,13 +183,6 @@ def test_reference_rest_drifts_as_the_oracle(base_system, single_thread_blas):
     assert np.all(out["s"].values[-1] > 0.0909)
 
 
-@pytest.mark.xfail(
-    reason="engine/neural_integrator.py CrankNicolsonStaggered._solve: the preconditioned "
-    "fixed point V <- P^-1 (rhs - (g - g_rest) V) only contracts while s stays near s_eq "
-    "(about s < 2 s_eq); a valid initial state with s0 = 0.5 diverges at the first step and "
-    "is reported as a SimulationBlowUpError (max_iter is reached silently)",
-    strict=True,
-)
 def test_large_initial_synaptic_activity_is_integrated(base_system, single_thread_blas):
     """s(0) = 0.5 is a valid state (Eq. 4 relaxes it below a_r/(a_r + a_d) within ~0.3 s)."""
     n = base_system.n
@@ -269,12 +262,15 @@ def test_chunking_and_progress_do_not_change_results(base_system):
 
 
 def test_startup_phase_is_a_finer_integration_of_the_same_equations(base_system, settled):
-    """Start-up with 16 substeps ≈ a run with 16 substeps throughout (same first 0.2 s)."""
+    """Start-up with STARTUP_SUBSTEPS ≡ a run with that many substeps (first 0.2 s)."""
     V1, s1 = settled
     kw = dict(duration_s=0.25, stimulus=PLM, V0=V1, s0=s1)
     a = simulate_neural(base_system, startup_s=0.2, **kw)
     b = simulate_neural(
-        base_system, startup_s=0.0, integrator=CrankNicolsonStaggered(substeps=16), **kw
+        base_system,
+        startup_s=0.0,
+        integrator=CrankNicolsonStaggered(substeps=STARTUP_SUBSTEPS),
+        **kw,
     )
     np.testing.assert_allclose(a["V"].values[:21], b["V"].values[:21], rtol=1e-9, atol=1e-6)
     assert rel_rms(a["V"].values, b["V"].values) < 1e-5

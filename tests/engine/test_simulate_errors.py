@@ -69,11 +69,6 @@ def test_time_grid_accepts_whole_steps_despite_rounding():
     assert len(time_grid(5.0, 0.01)) == 500
 
 
-@pytest.mark.xfail(
-    reason="engine/_grid.py time_grid: isinstance(v, int | float) rejects NumPy integers "
-    "(np.int64(1) → 'must be a finite number of seconds') while np.float64 passes",
-    strict=True,
-)
 def test_numpy_integer_duration_is_accepted():
     assert len(time_grid(np.int64(1), 0.01)) == 100
 
@@ -127,9 +122,13 @@ def test_stimulus_forms_agree(base_system):
 
 
 def test_initial_state_of_wrong_shape_is_refused(base_system):
-    with pytest.raises(ModwormError, match=r"V0 and s0 must have shape \(279,\); got \(278,\)"):
+    with pytest.raises(
+        ModwormError, match=r"V0 must have one value per neuron, shape \(279,\); got shape \(278,\)"
+    ):
         simulate_neural(base_system, duration_s=0.5, V0=np.zeros(278), s0=np.zeros(N))
-    with pytest.raises(ModwormError, match=r"must have shape \(279,\); got \(279,\) and \(280,\)"):
+    with pytest.raises(
+        ModwormError, match=r"s0 must have one value per neuron, shape \(279,\); got shape \(280,\)"
+    ):
         simulate_neural(base_system, duration_s=0.5, V0=np.zeros(N), s0=np.zeros(280))
     with pytest.raises(ModwormError, match=r"V0 contains non-finite values.*index \(5,\)"):
         V0 = np.zeros(N)
@@ -137,12 +136,6 @@ def test_initial_state_of_wrong_shape_is_refused(base_system):
         simulate_neural(base_system, duration_s=0.5, V0=V0, s0=np.zeros(N))
 
 
-@pytest.mark.xfail(
-    reason="engine/simulate.py simulate_neural flattens V0/s0 with reshape(-1) before the "
-    "shape check, so s0 of shape (279, 2) is reported as 'got (558,)' (and a (1, 279) array "
-    "is silently accepted)",
-    strict=True,
-)
 def test_initial_state_error_names_the_shape_given(base_system):
     with pytest.raises(ModwormError, match=r"\(279, 2\)"):
         simulate_neural(base_system, duration_s=0.5, V0=np.zeros(N), s0=np.zeros((N, 2)))

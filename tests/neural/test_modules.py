@@ -152,12 +152,6 @@ def test_parameters_are_validated(field, value, match):
         NeuralParameters(**{field: value})
 
 
-@pytest.mark.xfail(
-    reason="neural/parameters.py NeuralParameters.__post_init__: isinstance(v, int | float) "
-    "lets booleans through (capacitance_nF=True gives C = 1 nF, resting_activity_decimals=True "
-    "rounds s_eq to one decimal)",
-    strict=True,
-)
 @pytest.mark.parametrize("field", ["capacitance_nF", "resting_activity_decimals"])
 def test_parameters_refuse_booleans(field):
     with pytest.raises(ModwormError, match=field):
@@ -401,9 +395,10 @@ def test_resting_potential_reproduces_the_reference_quirk(I):
 
 
 def test_residual_at_rest_is_the_self_synapse_current():
-    """At V = Vth, s = s_eq: C dV/dt = −s_eq W_ii (Vth_i − E_ii) … + (d-vs-b mismatch).
+    """At V = Vth, s = s_eq the quirk leaves a residual current on self-synapsing neurons.
 
-    With the quirk, I_syn − (d ∘ V − b) = s_eq W_ii V_i, so dV_i/dt = −s_eq W_ii Vth_i / C.
+    I_syn(Vth, s_eq) − (d ∘ Vth − b) = s_eq W_ii Vth_i, so dV_i/dt = −s_eq W_ii Vth_i / C
+    (zero for every neuron without a self-synapse).
     """
     conn = toy_connectome(self_synapse=2.0)
     system = NervousSystem.from_connectome(conn)
@@ -525,6 +520,7 @@ def test_polarity_matrix_is_used_per_connection(varshney):
     dV, ds = system.derivatives(*(jnp.asarray(x) for x in (V, s, I, Vth)))
     hdV, hds = hand_derivatives(varshney, V, s, I, Vth, polarity=pol)
     np.testing.assert_allclose(np.asarray(dV), hdV, rtol=1e-10, atol=1e-6)
+    np.testing.assert_allclose(np.asarray(ds), hds, rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(
         np.asarray(system.resting_potential_mV(jnp.asarray(I))),
         hand_resting(varshney, I, polarity=pol),

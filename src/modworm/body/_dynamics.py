@@ -44,19 +44,19 @@ STATE_SIZE = 2 * (N_SEGMENTS + 2)
 N_FORCES = 2 * N_SEGMENTS
 
 
-def split_state(y: Float[Array, "52"]):
+def split_state(y: Float[Array, " 52"]):
     """Split a state into ``(x1, y1, φ, ẋ1, ẏ1, φ̇)``."""
     n = N_SEGMENTS
     return y[0], y[1], y[2 : n + 2], y[n + 2], y[n + 3], y[n + 4 :]
 
 
-def _safe_sqrt(x: Float[Array, "..."]) -> Float[Array, "..."]:
+def _safe_sqrt(x: Float[Array, " ..."]) -> Float[Array, " ..."]:
     """``sqrt(x)`` for ``x >= 0`` with a zero (not infinite) derivative at 0."""
     pos = x > 0
     return jnp.where(pos, jnp.sqrt(jnp.where(pos, x, 1.0)), 0.0)
 
 
-def preferred_curvature(ops: RodOperators, forces: Float[Array, "48"]) -> Float[Array, "23"]:
+def preferred_curvature(ops: RodOperators, forces: Float[Array, " 48"]) -> Float[Array, " 23"]:
     """Preferred curvature at the 23 joints from the muscle forces.
 
     .. math:: κ_i = s_κ \\frac{4 (f_{R,i} - f_{L,i}) w_i}
@@ -74,7 +74,7 @@ def preferred_curvature(ops: RodOperators, forces: Float[Array, "48"]) -> Float[
 def segment_velocities(ops: RodOperators, c, s, xd1, yd1, phid):
     """Velocities ``(ẋ_j, ẏ_j)`` of the 24 segment points along the reference chain.
 
-    .. math:: ẋ_j = ẋ_1 - \sum_{k=2}^{j} \frac{h_k}{2}(\sin φ_{k-1} φ̇_{k-1} + \sin φ_k φ̇_k)
+    .. math:: ẋ_j = ẋ_1 - \\sum_{k=2}^{j} \frac{h_k}{2}(\\sin φ_{k-1} φ̇_{k-1} + \\sin φ_k φ̇_k)
 
     (likewise ``ẏ_j`` with ``+cos``), the time derivative of the chain
     ``x_j = x_{j-1} + (h_j/2)(cos φ_{j-1} + cos φ_j)`` of MODEL.md §5.
@@ -88,10 +88,10 @@ def fluid_force_density(ops: RodOperators, c, s, xd, yd):
 
     .. math::
 
-        v_t = ẋ \cos φ + ẏ \sin φ, \quad v_n = -ẋ \sin φ + ẏ \cos φ,\\
-        F_N = a ρ_f C_N |v_n| v_n + \sqrt{8 ρ_f a μ |v_n|}\, v_n, \quad
-        F_T = 2.7 \sqrt{2 ρ_f a μ |v_n|}\, v_t,\\
-        W_x = -F_T \cos φ + F_N \sin φ, \quad W_y = -F_T \sin φ - F_N \cos φ.
+        v_t = ẋ \\cos φ + ẏ \\sin φ, \\quad v_n = -ẋ \\sin φ + ẏ \\cos φ,\\
+        F_N = a ρ_f C_N |v_n| v_n + \\sqrt{8 ρ_f a μ |v_n|}\\, v_n, \\quad
+        F_T = 2.7 \\sqrt{2 ρ_f a μ |v_n|}\\, v_t,\\
+        W_x = -F_T \\cos φ + F_N \\sin φ, \\quad W_y = -F_T \\sin φ - F_N \\cos φ.
     """
     vt = xd * c + yd * s
     vn = -xd * s + yd * c
@@ -109,7 +109,7 @@ def _mass_matrix_cs(ops: RodOperators, hc, hs):
     return jnp.diag(ops.inertia_J) - ops.P * (cs.T @ cs)
 
 
-def mass_matrix(ops: RodOperators, phi: Float[Array, "24"]) -> Float[Array, "24 24"]:
+def mass_matrix(ops: RodOperators, phi: Float[Array, " 24"]) -> Float[Array, "24 24"]:
     """The matrix ``J - G_c A⁺ H_c - G_s A⁺ H_s`` of the angular equation.
 
     Equals ``diag(J) - P ∘ (ĥ ĥᵀ cos(φ_i - φ_j))`` (symmetric positive definite).
@@ -126,8 +126,8 @@ def _moments(ops: RodOperators, phi, phid, kappa):
 
 
 def rhs_from_operators(
-    ops: RodOperators, y: Float[Array, "52"], forces: Float[Array, "48"]
-) -> Float[Array, "52"]:
+    ops: RodOperators, y: Float[Array, " 52"], forces: Float[Array, " 48"]
+) -> Float[Array, " 52"]:
     """:func:`rhs` with precomputed :class:`RodOperators` (the form integrators use).
 
     With ``ĥ_c = (h/2) cos φ``, ``ĥ_s = (h/2) sin φ``, ``u = φ̇²`` and ``q = (h/m) W``,
@@ -156,7 +156,7 @@ def rhs_from_operators(
     return jnp.concatenate([y[n + 2 : n + 4], phid, acc, phidd])
 
 
-def rhs(body: Body, y: Float[Array, "52"], forces: Float[Array, "48"]) -> Float[Array, "52"]:
+def rhs(body: Body, y: Float[Array, " 52"], forces: Float[Array, " 48"]) -> Float[Array, " 52"]:
     """Time derivative of the body state, ``dy/dt = f(y, F)`` (MODEL.md §5).
 
     Parameters

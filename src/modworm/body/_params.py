@@ -105,11 +105,11 @@ class RodGeometry(eqx.Module):
     moment of inertia ``J = ρ I h``.
     """
 
-    segment_lengths_bu: Float[Array, "24"] = eqx.field(
+    segment_lengths_bu: Float[Array, " 24"] = eqx.field(
         converter=_to_array, default=_DEFAULT_LENGTHS
     )
-    radius_a_bu: Float[Array, "24"] = eqx.field(converter=_to_array, default=_DEFAULT_RADIUS)
-    radius_b_bu: Float[Array, "24"] = eqx.field(converter=_to_array, default=_DEFAULT_RADIUS)
+    radius_a_bu: Float[Array, " 24"] = eqx.field(converter=_to_array, default=_DEFAULT_RADIUS)
+    radius_b_bu: Float[Array, " 24"] = eqx.field(converter=_to_array, default=_DEFAULT_RADIUS)
 
     def __check_init__(self) -> None:
         _check("RodGeometry", "segment_lengths_bu", self.segment_lengths_bu, positive=True,
@@ -151,7 +151,7 @@ class RodMaterial(eqx.Module):
     density: Float[Array, ""] = eqx.field(converter=_to_array, default=2.0)
     youngs_modulus: Float[Array, ""] = eqx.field(converter=_to_array, default=6e5)
     curvature_scaling_dimless: Float[Array, ""] = eqx.field(converter=_to_array, default=1.0)
-    curvature_forcing: Float[Array, "23"] = eqx.field(converter=_to_array, default=0.0)
+    curvature_forcing: Float[Array, " 23"] = eqx.field(converter=_to_array, default=0.0)
     damping_delta: Float[Array, ""] = eqx.field(converter=_to_array, default=0.0)
 
     def __check_init__(self) -> None:

@@ -1,164 +1,140 @@
-"""Coefficients of the Rosenbrock-W methods used by the body integrator.
+"""Butcher tableaux of the explicit Runge–Kutta methods used for the body (MODEL.md §5).
 
-Methods are data (one implementation in :mod:`._integrators`). A Rosenbrock-W method
-with ``s`` stages, for an autonomous ODE ``y' = f(y)`` and any matrix ``W ≈ ∂f/∂y``,
-is (Hairer & Wanner 1996, §IV.7, eq. 7.4 and §IV.7 "W-methods")
+Methods are data; one implementation (:mod:`._integrators`) runs any of them. An
+``s``-stage explicit method for ``y' = f(y)`` with step ``h`` is
 
 .. math::
 
-    (I - γ h W) k_i = h f\\Big(y_0 + \\sum_{j<i} α_{ij} k_j\\Big)
-                      + h W \\sum_{j<i} γ_{ij} k_j, \\qquad
-    y_1 = y_0 + \\sum_i b_i k_i .
+    k_i = f\\Big(y_0 + h \\sum_{j<i} a_{ij} k_j\\Big), \\qquad
+    y_1 = y_0 + h \\sum_i b_i k_i,
 
-Implementations use the transformed variables ``u_i = Σ_j Γ_ij k_j`` (``Γ`` lower
-triangular with diagonal ``γ``), which avoid products with ``W``:
-``(I/(hγ) - W) u_i = f(y_0 + Σ_{j<i} a_ij u_j) + Σ_{j<i} (c_ij/h) u_j``,
-``y_1 = y_0 + Σ m_i u_i`` with ``a = α Γ⁻¹``, ``c = diag(1/γ) - Γ⁻¹``, ``m = bᵀ Γ⁻¹``.
+and its stability polynomial is ``R(z) = 1 + Σ_{k≥1} (bᵀ A^{k-1} 1) z^k``.
+
+``LDRK64_TABLEAU`` was designed for this rod (see ``docs/body.md``): the body carries a
+persistent 50–800 Hz elastic "buzz" (no internal damping) that dominates the fluid drag,
+so a method must neither damp nor amplify oscillatory modes with ``|hλ|`` up to about 2.5.
+Its 6 stages satisfy the 8 conditions for order 4 and fix the two free coefficients of
+the stability polynomial, ``bᵀA⁴1 = 1/128`` and ``bᵀA⁵1 = 1/1152``, which cancel the
+``y⁶`` and ``y⁸`` terms of ``|R(iy)|² - 1``:
+
+.. math::
+
+    |R(iy)|^2 = 1 + (β_5^2 - β_6/12)\\, y^{10} + β_6^2\\, y^{12}
+              ≈ 1 - 1.13\\cdot 10^{-5}\\, y^{10} + 7.5\\cdot 10^{-7}\\, y^{12}
+
+with ``β_5 = 1/128``, ``β_6 = 1/1152``, i.e. stable on the imaginary
+axis up to ``y ≈ 3.9`` and dissipating less than 0.5 % per step for ``y ≤ 2``
+(classical RK4: stable up to 2.83, losing 25 % per step at ``y = 2``). The remaining
+free parameters minimise the 5th-order
+error coefficients (numerical optimisation; the values below satisfy the stated
+conditions to round-off, which a test checks).
 
 References
 ----------
-Hairer E, Wanner G (1996). Solving Ordinary Differential Equations II, 2nd ed.
-Springer. doi:10.1007/978-3-642-05221-7
-
-Verwer JG, Spee EJ, Blom JG, Hundsdorfer W (1999). A second-order Rosenbrock method
-applied to photochemical dispersion problems. SIAM J. Sci. Comput. 20:1456–1480.
-doi:10.1137/S1064827597326651 (ROS2)
-
-Rang J, Angermann L (2005). New Rosenbrock W-methods of order 3 for partial
-differential algebraic equations of index 1. BIT Numer. Math. 45:761–787.
-doi:10.1007/s10543-005-0035-y (ROS34PW2)
+Hairer E, Nørsett SP, Wanner G (1993). Solving Ordinary Differential Equations I,
+2nd ed., §II.2 (order conditions) and §IV.2 (stability functions). Springer.
+doi:10.1007/978-3-540-78862-1
 """
 
 from __future__ import annotations
 
 import dataclasses
 import functools
-import math
 
 import numpy as np
 
-__all__ = ["ROS2_TABLEAU", "ROS34PW2_TABLEAU", "RosenbrockTableau"]
+__all__ = ["LDRK64_TABLEAU", "RK4_TABLEAU", "ButcherTableau"]
 
 
 @dataclasses.dataclass(frozen=True)
-class RosenbrockTableau:
-    """Coefficients ``(γ, α, Γ, b)`` of a Rosenbrock-W method in standard form.
+class ButcherTableau:
+    """Coefficients of an explicit Runge–Kutta method.
 
     Attributes
     ----------
     name:
         Method name.
     order:
-        Order of the method for an arbitrary ``W`` (W-method order).
-    gamma:
-        Diagonal ``γ`` of ``Γ``.
-    alpha:
-        Strictly lower triangular ``α`` (tuple of rows).
-    gamma_offdiag:
-        Strictly lower triangular part of ``Γ`` (tuple of rows).
+        Classical order.
+    a:
+        Strictly lower triangular coupling coefficients, one tuple per stage (row
+        ``i`` holds ``a_i0 … a_i,i-1``).
     b:
         Weights.
-    b_embedded:
-        Weights of the embedded lower-order solution (used for an error estimate).
     """
 
     name: str
     order: int
-    gamma: float
-    alpha: tuple[tuple[float, ...], ...]
-    gamma_offdiag: tuple[tuple[float, ...], ...]
+    a: tuple[tuple[float, ...], ...]
     b: tuple[float, ...]
-    b_embedded: tuple[float, ...]
 
     @property
     def stages(self) -> int:
-        """Number of stages."""
+        """Number of stages (right-hand-side evaluations per step)."""
         return len(self.b)
 
     @functools.cached_property
-    def transformed(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """``(a, c, m, m_embedded)`` for the transformed-variable form."""
+    def matrix(self) -> np.ndarray:
+        """The full ``s × s`` matrix ``A``."""
         s = self.stages
-        alpha = np.zeros((s, s))
-        big_gamma = np.eye(s) * self.gamma
-        for i in range(s):
-            for j in range(i):
-                alpha[i, j] = self.alpha[i][j]
-                big_gamma[i, j] = self.gamma_offdiag[i][j]
-        g_inv = np.linalg.inv(big_gamma)
-        a = alpha @ g_inv
-        c = np.eye(s) / self.gamma - g_inv
-        m = np.asarray(self.b) @ g_inv
-        m_hat = np.asarray(self.b_embedded) @ g_inv
-        return a, c, m, m_hat
+        out = np.zeros((s, s))
+        for i, row in enumerate(self.a):
+            out[i, : len(row)] = row
+        return out
 
-    def order_condition_residuals(self) -> dict[str, float]:
-        """Residuals of the Rosenbrock order conditions up to order 3 (zero when met).
+    def stability_polynomial(self) -> np.ndarray:
+        """Coefficients ``(1, bᵀ1, bᵀA1, …, bᵀA^{s-1}1)`` of ``R(z)`` (ascending powers)."""
+        a, b = self.matrix, np.asarray(self.b)
+        coef, v = [1.0], np.ones(self.stages)
+        for _ in range(self.stages):
+            coef.append(float(b @ v))
+            v = a @ v
+        return np.asarray(coef)
 
-        With ``β_ij = α_ij + γ_ij`` (strictly lower), ``α_i = Σ_j α_ij``,
-        ``β_i = Σ_j β_ij`` (Hairer & Wanner 1996, Table IV.7.1).
-        """
-        s = self.stages
-        alpha = np.zeros((s, s))
-        beta = np.zeros((s, s))
-        for i in range(s):
-            for j in range(i):
-                alpha[i, j] = self.alpha[i][j]
-                beta[i, j] = self.alpha[i][j] + self.gamma_offdiag[i][j]
-        b = np.asarray(self.b)
-        g = self.gamma
-        a_i, b_i = alpha.sum(1), beta.sum(1)
-        res = {
-            "order1": b.sum() - 1.0,
-            "order2": b @ b_i - (0.5 - g),
-        }
-        if self.order >= 3:
-            res["order3a"] = b @ a_i**2 - 1.0 / 3.0
-            res["order3b"] = b @ (beta @ b_i) - (1.0 / 6.0 - g + g * g)
-        return res
+    def stability_function(self, z: complex | np.ndarray) -> complex | np.ndarray:
+        """``R(z)``: one step of the method applied to ``y' = λy`` with ``z = hλ``."""
+        coef = self.stability_polynomial()
+        z = np.asarray(z)
+        return sum(c * z**k for k, c in enumerate(coef))
+
+    def order_condition_residuals(self) -> np.ndarray:
+        """Residuals of the 8 order conditions up to order 4 (all ~0 for order 4)."""
+        a, b = self.matrix, np.asarray(self.b)
+        c = a.sum(axis=1)
+        return np.asarray([
+            b.sum() - 1.0,
+            b @ c - 1 / 2,
+            b @ c**2 - 1 / 3,
+            b @ a @ c - 1 / 6,
+            b @ c**3 - 1 / 4,
+            b @ (c * (a @ c)) - 1 / 8,
+            b @ a @ c**2 - 1 / 12,
+            b @ a @ a @ c - 1 / 24,
+        ])
 
 
-_G2 = 1.0 + 1.0 / math.sqrt(2.0)
-
-#: ROS2 (Verwer et al. 1999): 2 stages, order 2 for any ``W``, L-stable.
-ROS2_TABLEAU = RosenbrockTableau(
-    name="ROS2",
-    order=2,
-    gamma=_G2,
-    alpha=((), (1.0,)),
-    gamma_offdiag=((), (-2.0 * _G2,)),
-    b=(0.5, 0.5),
-    b_embedded=(1.0, 0.0),
+#: Classical 4th-order Runge–Kutta method.
+RK4_TABLEAU = ButcherTableau(
+    name="RK4",
+    order=4,
+    a=((), (0.5,), (0.0, 0.5), (0.0, 0.0, 1.0)),
+    b=(1 / 6, 1 / 3, 1 / 3, 1 / 6),
 )
 
-#: ROS34PW2 (Rang & Angermann 2005): 4 stages, order 3 for any ``W``, L-stable,
-#: stiffly accurate; embedded order 2.
-ROS34PW2_TABLEAU = RosenbrockTableau(
-    name="ROS34PW2",
-    order=3,
-    gamma=4.3586652150845900e-01,
-    alpha=(
+#: Low-dissipation 6-stage, 4th-order method designed for the rod (module docstring).
+LDRK64_TABLEAU = ButcherTableau(
+    name="LDRK64",
+    order=4,
+    a=(
         (),
-        (8.7173304301691801e-01,),
-        (8.4457060015369423e-01, -1.1299064236484185e-01),
-        (0.0, 0.0, 1.0),
+        (0.2731304164403853,),
+        (0.024112160899808034, 0.23011982094126943),
+        (-0.00639286261870725, 0.20563511028986295, 0.2945148598086275),
+        (0.08138993527660014, 0.04109586950116288, 0.17810237681757293,
+         0.42096289907349155),
+        (0.10296788267296221, 0.15566003350123517, 0.20844748196536714,
+         0.04966080883085892, 0.3461637717212933),
     ),
-    gamma_offdiag=(
-        (),
-        (-8.7173304301691801e-01,),
-        (-9.0338057013044082e-01, 5.4180672388095326e-02),
-        (2.4212380706095346e-01, -1.2232505839045147e00, 5.4526025533510214e-01),
-    ),
-    b=(
-        2.4212380706095346e-01,
-        -1.2232505839045147e00,
-        1.5452602553351020e00,
-        4.3586652150845900e-01,
-    ),
-    b_embedded=(
-        3.7810903145819369e-01,
-        -9.6042292212423178e-02,
-        5.0000000000000000e-01,
-        2.1793326075422950e-01,
-    ),
+    b=(0.0919346393681185, 0.16325993608079598, 0.14520647826130773,
+       0.26179456648088145, 0.016000868379865307, 0.321803511429031),
 )

@@ -3,19 +3,26 @@
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Sequence
 
 import numpy as np
 
 from modworm._errors import ModwormError
 
-__all__ = ["time_grid", "random_initial_state", "stimulus_grid", "check_finite_array"]
+__all__ = [
+    "time_grid",
+    "random_initial_state",
+    "initial_neural_state",
+    "stimulus_grid",
+    "check_finite_array",
+]
 
 
 def time_grid(duration_s: float, dt_s: float) -> np.ndarray:
     """Grid times ``k·dt`` for ``k = 0 … T-1`` with ``T = duration/dt`` (reference convention)."""
     for name, v in (("duration_s", duration_s), ("dt_s", dt_s)):
-        if not isinstance(v, int | float) or not math.isfinite(v):
+        if not isinstance(v, numbers.Real) or isinstance(v, bool) or not math.isfinite(v):
             raise ModwormError(f"{name} must be a finite number of seconds; got {v!r}.")
         if v <= 0:
             raise ModwormError(
@@ -42,12 +49,30 @@ def random_initial_state(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]
     Uses NumPy's PCG64 generator seeded with ``seed``, so runs are reproducible
     across machines.
     """
-    if not isinstance(seed, int | np.integer) or seed < 0:
+    if not isinstance(seed, int | np.integer) or isinstance(seed, bool) or seed < 0:
         raise ModwormError(f"seed must be a non-negative integer; got {seed!r}.")
     rng = np.random.Generator(np.random.PCG64(int(seed)))
     V0 = 1e-4 * rng.normal(0.0, 0.94, n)
     s0 = 1e-4 * rng.normal(0.0, 0.94, n)
     return V0, s0
+
+
+def initial_neural_state(V0, s0, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Validated ``V0``, ``s0`` (shape ``(n,)``); missing ones drawn from ``seed``."""
+    if V0 is None or s0 is None:
+        rV, rs = random_initial_state(n, seed)
+        V0 = rV if V0 is None else V0
+        s0 = rs if s0 is None else s0
+    out = []
+    for name, a in (("V0", V0), ("s0", s0)):
+        a = np.asarray(a, dtype=float)
+        if a.shape != (n,):
+            raise ModwormError(
+                f"{name} must have one value per neuron, shape ({n},); got shape {a.shape}."
+                + (" Flatten it with .reshape(-1)." if a.size == n else "")
+            )
+        out.append(check_finite_array(a, name))
+    return out[0], out[1]
 
 
 def check_finite_array(a: np.ndarray, what: str) -> np.ndarray:

@@ -21,10 +21,10 @@ One step of size ``h`` from ``t_n`` (``s`` known at ``t_n + h/2``):
                                     + 2 j + I_ext(t_n) + I_ext(t_{n+1})
 
   The matrix is symmetric positive definite and differs from the constant
-  ``P = 2C/h + K + diag g(s_eq)`` only on its diagonal, so it is solved by the
-  fixed-point iteration ``V ← P⁻¹ (rhs - (g - g_eq) ∘ V)`` (contraction < 1 because
-  ``0 ≤ s ≤ a_r/(a_r + a_d)``) — one dense mat-vec per iteration with a ``P⁻¹``
-  computed once per simulation, instead of a factorisation per step.
+  ``P = 2C/h + K + diag g(s_eq)`` only on its diagonal, so it is solved by conjugate
+  gradients preconditioned with ``P⁻¹`` (computed once per simulation), warm-started
+  from the extrapolated voltage: a few mat-vecs per step instead of a factorisation.
+  CG converges for any ``s ≥ 0``; a solve that reaches ``max_iter`` is reported.
 * **s** — exact exponential update of Eq. 4 over ``[t_n + h/2, t_{n+1} + h/2]`` with
   ``V_{n+1}`` held (midpoint rule).
 
@@ -66,10 +66,11 @@ class CrankNicolsonStaggered(eqx.Module):
     substeps:
         Integration steps per grid step (default 2: h = 5 ms on the 10 ms grid).
     rtol, atol_mV:
-        Convergence of the linear fixed-point iteration: stop when the last correction
-        is below ``rtol · |V_{n+1} - V_n| + atol_mV`` (max norm).
+        Convergence of the linear solve (preconditioned CG): stop when the last
+        correction is below ``rtol · |V_{n+1} - V_n| + atol_mV`` (max norm).
     max_iter:
-        Upper bound on fixed-point iterations per step.
+        Upper bound on CG iterations per step; reaching it stops the run with an error
+        that names the time.
     """
 
     substeps: int = eqx.field(static=True, default=2)
@@ -127,35 +128,50 @@ class CrankNicolsonStaggered(eqx.Module):
         return (V0, V0, s_half)
 
     def _solve(self, ops: NeuralOperators, g, rhs, y0, scale):
-        """Solve ``(2C/h + K + diag g) y = rhs`` by the preconditioned fixed point."""
-        dg = g - ops.g_rest
+        """Solve ``(2C/h + K + diag g) y = rhs`` by preconditioned conjugate gradients.
+
+        The matrix is symmetric positive definite for every ``s ≥ 0``; the
+        preconditioner ``P⁻¹`` (the matrix at rest) makes it converge in a few
+        iterations. Returns ``(y, converged)``; ``converged`` is False when
+        ``max_iter`` was reached before the tolerance.
+        """
         tc, K, P_inv = ops.two_c_over_h, ops.K, ops.P_inv
 
         def matvec(x):
             return tc * x + K @ x + g * x
 
-        def fixed_point(b, start, tol):
-            def body(carry):
-                x, _, k = carry
-                x_new = P_inv @ (b - dg * x)
-                return x_new, jnp.max(jnp.abs(x_new - x)), k + 1
+        def pcg(b, x0, tol):
+            r0 = b - matvec(x0)
+            z0 = P_inv @ r0
+            rz0 = r0 @ z0
 
-            def cond(carry):
-                _, delta, k = carry
-                return (delta > tol) & (k < self.max_iter)
+            def cond(c):
+                _, _, _, _, k, step_norm = c
+                return (step_norm > tol) & (k < self.max_iter)
 
-            x1 = P_inv @ (b - dg * start)
-            x, _, _ = jax.lax.while_loop(cond, body, (x1, jnp.max(jnp.abs(x1 - start)), 1))
-            return x
+            def body(c):
+                x, r, z, p, k, _ = c
+                rz = r @ z
+                Ap = matvec(p)
+                alpha = rz / jnp.where(p @ Ap == 0.0, 1.0, p @ Ap)
+                x = x + alpha * p
+                r = r - alpha * Ap
+                z_new = P_inv @ r
+                beta = (r @ z_new) / jnp.where(rz == 0.0, 1.0, rz)
+                return x, r, z_new, z_new + beta * p, k + 1, jnp.max(jnp.abs(alpha * p))
+
+            init = (x0, r0, z0, z0, 0, jnp.where(rz0 == 0.0, 0.0, jnp.inf))
+            x, _, _, _, k, step_norm = jax.lax.while_loop(cond, body, init)
+            return x, step_norm <= tol
 
         def solve(_mv, b):
-            return fixed_point(b, y0, self.rtol * scale + self.atol_mV)
+            return pcg(b, y0, self.rtol * scale + self.atol_mV)
 
         def transpose_solve(_mv, b):
             x0 = P_inv @ b
-            return fixed_point(b, x0, self.rtol * jnp.max(jnp.abs(x0)) + 1e-300)
+            return pcg(b, x0, self.rtol * jnp.max(jnp.abs(x0)) + 1e-300)
 
-        return jax.lax.custom_linear_solve(matvec, rhs, solve, transpose_solve)
+        return jax.lax.custom_linear_solve(matvec, rhs, solve, transpose_solve, has_aux=True)
 
     def step(self, system, ops: NeuralOperators, state, I_a, I_b, Vth_a, Vth_b, V_E=0.0):
         """Advance one grid step; inputs are the currents/resting potentials at both ends.
@@ -187,11 +203,14 @@ class CrankNicolsonStaggered(eqx.Module):
             )
             guess = 2.0 * V - V_prev  # extrapolated V_{n+1}
             scale = jnp.max(jnp.abs(V - V_prev))
-            y = self._solve(ops, g, rhs, guess + V, scale)
+            y, ok = self._solve(ops, g, rhs, guess + V, scale)
             V_new = y - V
             s_new = system.synapse.advance_activity(s_half, V_new + V_E - Vth1, ops.h)
-            return (V_new, V, s_new, 0.5 * (s_half + s_new)), None
+            return (V_new, V, s_new, 0.5 * (s_half + s_new)), ok
 
         init = (V, V_prev, s_half, s_half)
-        (V, V_prev, s_half, s_grid), _ = jax.lax.scan(substep, init, jnp.arange(ns))
+        (V, V_prev, s_half, s_grid), ok = jax.lax.scan(substep, init, jnp.arange(ns))
+        # a solve that did not converge poisons V with NaN, so the driver stops and
+        # reports where and when instead of returning a silently wrong result
+        V = jnp.where(jnp.all(ok), V, jnp.nan)
         return (V, V_prev, s_half), (V, s_grid)

@@ -99,18 +99,34 @@ def scipy_reference_loop(
         def jac(tt, y, k=k, args=args, V_Ej=V_Ej):
             return np.asarray(jac_neural(y, *args, (tt - t[k]) / dt_s, V_Ej))
 
-        sol = solve_ivp(fun, (t[k], t[k + 1]), Y[k], method="LSODA", rtol=neural_rtol,
-                        atol=neural_atol, jac=jac)
+        sol = solve_ivp(
+            fun, (t[k], t[k + 1]), Y[k], method="LSODA", rtol=neural_rtol, atol=neural_atol, jac=jac
+        )
         Y[k + 1] = sol.y[:, -1]
         nfev_n += sol.nfev
         if include_body:
             Fk = jnp.asarray(Fm[k])
-            solb = solve_ivp(lambda tt, y, Fk=Fk: np.asarray(f_body(y, Fk)), (t[k], t[k + 1]),
-                             B[k], method=body_method, rtol=body_rtol, atol=body_atol)
+            solb = solve_ivp(
+                lambda tt, y, Fk=Fk: np.asarray(f_body(y, Fk)),
+                (t[k], t[k + 1]),
+                B[k],
+                method=body_method,
+                rtol=body_rtol,
+                atol=body_atol,
+            )
             B[k + 1] = solb.y[:, -1]
             nfev_b += solb.nfev
         else:
             B[k + 1] = B[k]
     Fm[-1] = np.asarray(forces_of(jnp.asarray(Y[-1, :n] - Vth[-1])))
-    return {"t": t, "V": Y[:, :n], "s": Y[:, n:], "Vth": Vth, "muscle_force": Fm, "body": B,
-            "wall_s": time.perf_counter() - t0, "nfev_neural": nfev_n, "nfev_body": nfev_b}
+    return {
+        "t": t,
+        "V": Y[:, :n],
+        "s": Y[:, n:],
+        "Vth": Vth,
+        "muscle_force": Fm,
+        "body": B,
+        "wall_s": time.perf_counter() - t0,
+        "nfev_neural": nfev_n,
+        "nfev_body": nfev_b,
+    }

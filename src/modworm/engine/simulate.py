@@ -15,7 +15,7 @@ import xarray as xr
 from modworm._errors import ModwormError, SimulationBlowUpError
 from modworm._jax import ensure_x64
 from modworm.engine._chunks import run_in_chunks
-from modworm.engine._grid import check_finite_array, random_initial_state, stimulus_grid, time_grid
+from modworm.engine._grid import check_finite_array, initial_neural_state, stimulus_grid, time_grid
 from modworm.engine.neural_integrator import CrankNicolsonStaggered
 from modworm.engine.result import neural_dataset, save_dataset
 
@@ -130,14 +130,7 @@ def simulate_neural(
     t = time_grid(duration_s, dt_s)
     T, n = len(t), system.n
     I = stimulus_grid(stimulus, system.neurons, t)
-    if V0 is None or s0 is None:
-        rV, rs = random_initial_state(n, seed)
-        V0 = rV if V0 is None else V0
-        s0 = rs if s0 is None else s0
-    V0 = check_finite_array(np.asarray(V0, float).reshape(-1), "V0")
-    s0 = check_finite_array(np.asarray(s0, float).reshape(-1), "s0")
-    if V0.shape != (n,) or s0.shape != (n,):
-        raise ModwormError(f"V0 and s0 must have shape ({n},); got {V0.shape} and {s0.shape}.")
+    V0, s0 = initial_neural_state(V0, s0, n, seed)
 
     I_j = jnp.asarray(I)
     n_startup = min(int(round(startup_s / dt_s)), T - 1) if startup_s > 0 else 0

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 
 from modworm._errors import ModwormError
 
@@ -68,13 +69,13 @@ class NeuralParameters:
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
             if f.name == "resting_activity_decimals":
-                if v is not None and (not isinstance(v, int) or v < 0):
+                if v is not None and (not isinstance(v, int) or isinstance(v, bool) or v < 0):
                     raise ModwormError(
                         f"NeuralParameters.resting_activity_decimals must be None or an integer "
                         f">= 0; got {v!r}."
                     )
                 continue
-            if not isinstance(v, int | float) or not math.isfinite(v):
+            if not isinstance(v, numbers.Real) or isinstance(v, bool) or not math.isfinite(v):
                 raise ModwormError(f"NeuralParameters.{f.name} must be a finite number; got {v!r}.")
             if f.name in positive and v <= 0:
                 raise ModwormError(f"NeuralParameters.{f.name} must be > 0; got {v!r}.")

@@ -20,6 +20,24 @@ from modworm.neural.synapse import GradedSynapses
 __all__ = ["NervousSystem"]
 
 
+class Annotation(dict):
+    """Descriptive metadata carried by a module without affecting compilation.
+
+    It is a static pytree field, but all annotations compare equal and hash alike, so
+    two systems that differ only in their description (e.g. which neurons were ablated)
+    share one compiled program and can be stacked for ``vmap``.
+    """
+
+    def __eq__(self, other):
+        return isinstance(other, Annotation)
+
+    def __ne__(self, other):
+        return not self.__eq__(other)
+
+    def __hash__(self):
+        return hash(Annotation)
+
+
 def _normalise(name: str) -> str:
     from modworm.anatomy import canonical_name
 
@@ -49,14 +67,15 @@ class NervousSystem(eqx.Module):
         The synapse module (base model: :class:`GradedSynapses`).
     config:
         A JSON-serialisable description of how the system was built (connectome,
-        parameters, ablations), stored in result files.
+        parameters, ablations), stored in result files. It is an :class:`Annotation`:
+        it never causes recompilation and does not prevent stacking systems for vmap.
     """
 
     neurons: tuple[str, ...] = eqx.field(static=True)
     capacitance_nF: Float[Array, " n"]
     currents: tuple[AbstractLinearCurrent, ...]
     synapse: AbstractSynapse
-    config: dict = eqx.field(static=True, default_factory=dict)
+    config: Annotation = eqx.field(static=True, default_factory=Annotation, converter=Annotation)
 
     def __check_init__(self):
         n = len(self.neurons)
@@ -180,10 +199,16 @@ class NervousSystem(eqx.Module):
             else c
             for c in self.currents
         )
+        return self.replace(currents=currents, synapse=self._synapse_with(fn))
+
+    def _synapse_with(self, fn):
         syn = self.synapse
-        if hasattr(syn, "weights_nS"):
-            syn = eqx.tree_at(lambda c: c.weights_nS, syn, fn(syn.weights_nS))
-        return self.replace(currents=currents, synapse=syn)
+        if not hasattr(syn, "weights_nS"):
+            raise ModwormError(
+                f"cannot ablate: the synapse module {type(syn).__name__} has no `weights_nS` "
+                "field (n×n, post × pre); give it one or ablate its weights yourself."
+            )
+        return eqx.tree_at(lambda c: c.weights_nS, syn, fn(syn.weights_nS))
 
     def ablate(self, neurons: Iterable[str]) -> NervousSystem:
         """Remove every gap junction and synapse of these neurons, in and out.
@@ -222,9 +247,7 @@ class NervousSystem(eqx.Module):
             else c
             for c in self.currents
         )
-        syn = self.synapse
-        if hasattr(syn, "weights_nS"):
-            syn = eqx.tree_at(lambda c: c.weights_nS, syn, syn.weights_nS * syn_mask)
+        syn = self._synapse_with(lambda w: w * syn_mask)
         cfg = dict(self.config)
         cfg["ablated_connections"] = list(cfg.get("ablated_connections", [])) + [
             [self.neurons[j], self.neurons[i], kind]
