@@ -71,8 +71,8 @@ def bench_neural(durations_s=(10.0, 60.0), *, scipy: bool = True, scipy_duration
                  ) -> BenchReport:
     """Nervous system alone (raw Varshney 2011, gentle posterior touch).
 
-    For each duration: one run to compile (its extra time over a compiled run is the
-    compile time), then a timed run. SciPy BDF (rtol 1e-8, atol 1e-6, JAX Jacobian) on
+    Compile time: the first 1 s run minus the second. For each duration the faster of
+    two runs is reported (the first pays one-off set-up such as array transfers). SciPy BDF (rtol 1e-8, atol 1e-6, JAX Jacobian) on
     ``scipy_duration_s`` of the same run gives the reference speed.
     """
     from modworm.engine import scipy_reference_neural, simulate_neural
@@ -88,9 +88,12 @@ def bench_neural(durations_s=(10.0, 60.0), *, scipy: bool = True, scipy_duration
     second = time.perf_counter() - t0
     compile_s = first - second
     for d in durations_s:
-        t0 = time.perf_counter()
-        simulate_neural(system, duration_s=float(d), stimulus=stim)
-        wall = time.perf_counter() - t0
+        walls = []
+        for _ in range(2):  # the first run of a new length pays any one-off set-up
+            t0 = time.perf_counter()
+            simulate_neural(system, duration_s=float(d), stimulus=stim)
+            walls.append(time.perf_counter() - t0)
+        wall = min(walls)
         rows.append({"case": "modworm CN-staggered", "duration_s": float(d), "wall_s": wall,
                      "x_real_time": float(d) / wall, "compile_s": compile_s})
     if scipy:

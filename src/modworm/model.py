@@ -634,9 +634,12 @@ def bench_loop_rows(durations_s, *, scipy: bool = True, scipy_duration_s: float 
     compile_s = first - (time.perf_counter() - t0)
     rows = []
     for d in durations_s:
-        t0 = time.perf_counter()
-        simulate_model(model, duration_s=float(d), stimulus=stim)
-        wall = time.perf_counter() - t0
+        walls = []
+        for _ in range(2):
+            t0 = time.perf_counter()
+            simulate_model(model, duration_s=float(d), stimulus=stim)
+            walls.append(time.perf_counter() - t0)
+        wall = min(walls)
         rows.append(
             {
                 "case": "modworm closed loop",

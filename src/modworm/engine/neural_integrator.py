@@ -24,7 +24,10 @@ One step of size ``h`` from ``t_n`` (``s`` known at ``t_n + h/2``):
   ``P = 2C/h + K + diag g(s_eq)`` only on its diagonal, so it is solved by conjugate
   gradients preconditioned with ``P⁻¹`` (computed once per simulation), warm-started
   from the extrapolated voltage: a few mat-vecs per step instead of a factorisation.
-  CG converges for any ``s ≥ 0``; a solve that reaches ``max_iter`` is reported.
+  The cheap fixed point ``y ← P⁻¹(rhs − (g − g_eq) ∘ y)`` (one mat-vec per iteration)
+  is tried first; it contracts for the physiological range of ``s``. Where it stops
+  contracting, conjugate gradients preconditioned with ``P⁻¹`` take over, and they
+  converge for any ``s ≥ 0``. A solve that reaches ``max_iter`` is reported.
 * **s** — exact exponential update of Eq. 4 over ``[t_n + h/2, t_{n+1} + h/2]`` with
   ``V_{n+1}`` held (midpoint rule).
 
@@ -164,12 +167,38 @@ class CrankNicolsonStaggered(eqx.Module):
             x, _, _, _, k, step_norm = jax.lax.while_loop(cond, body, init)
             return x, step_norm <= tol
 
+        dg = g - ops.g_rest
+
+        def fixed_point(b, x0, tol):
+            # y <- P^-1 (b - (g - g_rest) y): one mat-vec per iteration; contracts for the
+            # physiological range of s. Stops when converged or when it stops contracting.
+            def cond(c):
+                _, delta, prev, k = c
+                return (delta > tol) & (k < self.max_iter) & (delta < prev)
+
+            def body(c):
+                x, delta, _, k = c
+                x_new = P_inv @ (b - dg * x)
+                return x_new, jnp.max(jnp.abs(x_new - x)), delta, k + 1
+
+            x1 = P_inv @ (b - dg * x0)
+            x, delta, _, _ = jax.lax.while_loop(
+                cond, body, (x1, jnp.max(jnp.abs(x1 - x0)), jnp.inf, 1)
+            )
+            return x, delta <= tol
+
+        def robust(b, x0, tol):
+            x, ok = fixed_point(b, x0, tol)
+            # CG (always convergent for this SPD matrix) finishes what the fixed point
+            # could not, e.g. for synaptic activities far outside their usual range
+            return jax.lax.cond(ok, lambda: (x, ok), lambda: pcg(b, x, tol))
+
         def solve(_mv, b):
-            return pcg(b, y0, self.rtol * scale + self.atol_mV)
+            return robust(b, y0, self.rtol * scale + self.atol_mV)
 
         def transpose_solve(_mv, b):
             x0 = P_inv @ b
-            return pcg(b, x0, self.rtol * jnp.max(jnp.abs(x0)) + 1e-300)
+            return robust(b, x0, self.rtol * jnp.max(jnp.abs(x0)) + 1e-300)
 
         return jax.lax.custom_linear_solve(matvec, rhs, solve, transpose_solve, has_aux=True)
 
