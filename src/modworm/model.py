@@ -131,9 +131,9 @@ def default_model(
 
 # ------------------------------------------------------------------------------ simulate
 def _default_body_integrator():
-    from modworm.body import DEFAULT_BODY_INTEGRATOR
+    from modworm.body import default_integrator
 
-    return DEFAULT_BODY_INTEGRATOR
+    return default_integrator()
 
 
 def _check_rows(a, shape, what):
