@@ -77,7 +77,7 @@ class CrankNicolsonStaggered(eqx.Module):
     """
 
     substeps: int = eqx.field(static=True, default=2)
-    rtol: float = eqx.field(static=True, default=1e-6)
+    rtol: float = eqx.field(static=True, default=1e-4)
     atol_mV: float = eqx.field(static=True, default=1e-9)
     max_iter: int = eqx.field(static=True, default=100)
 
