@@ -153,10 +153,10 @@ def test_advance_step_and_solve_agree():
 def test_advance_jit_and_vmap_over_fluids():
     forces = jnp.asarray(travelling_wave(1)[0])
     y0 = jnp.asarray(initial_state())
-    integ = LowDissipationRK64(n_substeps=4)
+    integ = LowDissipationRK64(n_substeps=2)  # 0.5 ms substeps on a 1 ms interval
 
     def one(mu):
-        return advance(Body(fluid=Fluid(density=2.0, viscosity=mu)), y0, forces, DT,
+        return advance(Body(fluid=Fluid(density=2.0, viscosity=mu)), y0, forces, 1e-3,
                        integrator=integ)
 
     mus = jnp.asarray([0.001, 0.01])
@@ -171,11 +171,13 @@ def test_advance_jit_and_vmap_over_fluids():
 def test_gradient_through_advance():
     forces = jnp.asarray(travelling_wave(1)[0])
     y0 = jnp.asarray(initial_state())
-    integ = LowDissipationRK64(n_substeps=4)
+    integ = LowDissipationRK64(n_substeps=2)
 
     def loss(mu):
-        y = advance(Body(fluid=Fluid(density=2.0, viscosity=mu)), y0, forces, DT,
-                    integrator=integ)
+        y = y0
+        for _ in range(3):  # 3 ms
+            y = advance(Body(fluid=Fluid(density=2.0, viscosity=mu)), y, forces, 1e-3,
+                        integrator=integ)
         return jnp.sum(y[28:] ** 2)
 
     g = float(jax.grad(loss)(0.01))

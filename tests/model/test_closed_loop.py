@@ -93,7 +93,15 @@ def test_loop_matches_scipy_loop_without_feedback():
     k = slice(30, None)
     e_v = rel_rms((ds.V - ds.Vth).values[k], (ref["V"] - ref["Vth"])[k])
     e_f = rel_rms(ds.muscle_force.values[k], ref["muscle_force"][k])
-    e_b = np.max(np.abs(ds.body_state.values[k, :26] - ref["body"][k, :26]))
-    assert e_v <= 0.01, f"ΔV {100 * e_v:.3f}%"
-    assert e_f <= 0.02, f"forces {100 * e_f:.3f}%"
-    assert e_b <= 0.02, f"positions/angles differ by up to {e_b:.4f}"
+    # raw angles carry undamped 10–13 Hz elastic jitter whose phase depends on the solver
+    # (../shared/reference/README.md): compare them smoothed, and the first point
+    phi = gaussian_filter1d(ds.body_state.values[:, 2:26], 5, axis=0)[k]
+    phi_ref = gaussian_filter1d(ref["body"][:, 2:26], 5, axis=0)[k]
+    e_phi = rel_rms(phi, phi_ref)
+    e_x = np.max(np.abs(ds.body_state.values[k, :2] - ref["body"][k, :2])) / BODY_LENGTH
+    msg = (f"ΔV {100 * e_v:.3f}%, forces {100 * e_f:.3f}%, smoothed φ {100 * e_phi:.2f}%, "
+           f"head point {e_x:.4f} BL")
+    assert e_v <= 0.01, msg
+    assert e_f <= 0.02, msg
+    assert e_phi <= 0.05, msg
+    assert e_x <= 0.01, msg
