@@ -40,12 +40,12 @@ def test_feedback_loop_matches_reference_neural_and_forces(reference_loop):
 
 def test_feedback_voltage_is_delayed_projection():
     """V_E(t_k) = α M⁺ M ΔV(t_k − t_d) from the start step on, zero before (MODEL.md §6)."""
+    from modworm.body import Body
     from modworm.data import load_connectome
     from modworm.feedback import ProprioceptiveFeedback
     from modworm.model import WormModel, simulate_model
     from modworm.muscle import MuscleMap, StaticMuscles
     from modworm.neural import NervousSystem
-    from modworm.body import Body
 
     system = NervousSystem.from_connectome(load_connectome("varshney2011"))
     mm = MuscleMap.public().reorder(system.neurons)

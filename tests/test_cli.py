@@ -1,0 +1,105 @@
+"""The command line: every command end to end, and its refusals."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from modworm.cli import main
+
+
+def test_simulate_neural_writes_result_and_raster(tmp_path, capsys):
+    out, png = tmp_path / "n.nc", tmp_path / "n.png"
+    rc = main(["simulate", "neural", "--stimulus", "PLML=2000", "--stimulus", "PLMR=2000",
+               "--ablate", "AVBL,AVBR", "--duration", "1", "--out", str(out),
+               "--raster", str(png), "--quiet"])
+    assert rc == 0
+    from modworm.engine import config_of, load_dataset
+
+    ds = load_dataset(out)
+    assert ds.sizes["time"] == 100 and ds.sizes["neuron"] == 279
+    assert set(config_of(ds)["system"]["ablated_neurons"]) == {"AVBL", "AVBR"}
+    assert png.stat().st_size > 10_000
+    assert not list(tmp_path.glob(".*.part"))
+
+
+def test_unknown_neuron_exit_code_and_closest_names(tmp_path, capsys):
+    rc = main(["simulate", "neural", "--stimulus", "PLMX=2000", "--out",
+               str(tmp_path / "x.nc"), "--quiet"])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert "PLMR" in err and "PLML" in err
+    assert not (tmp_path / "x.nc").exists()
+
+
+@pytest.mark.parametrize(
+    "args, match",
+    [
+        (["--stimulus", "PLML"], "NAME=pA"),
+        (["--stimulus", "PLML=abc"], "not a current"),
+        (["--ablate", "AVBX"], "AVBL"),
+        (["--connectome", "white1986"], "varshney2011"),
+        (["--initial", "missing.npz"], "does not exist"),
+    ],
+)
+def test_simulate_neural_refusals(tmp_path, capsys, args, match):
+    rc = main(["simulate", "neural", *args, "--duration", "0.5", "--out",
+               str(tmp_path / "x.nc"), "--quiet"])
+    assert rc == 2
+    assert match in capsys.readouterr().err
+
+
+def test_bad_durations_are_argument_errors(tmp_path, capsys):
+    for bad in ("0", "-1", "nan"):
+        with pytest.raises(SystemExit) as e:
+            main(["simulate", "neural", "--duration", bad, "--out", str(tmp_path / "x.nc")])
+        assert e.value.code == 2
+    with pytest.raises(SystemExit):
+        main(["run", "gentle-posterior", "--viscosity", "-0.01", "--out", str(tmp_path / "r.nc")])
+
+
+def test_connectome_export_roundtrip(tmp_path):
+    out = tmp_path / "v.npz"
+    assert main(["connectome", "export", "varshney2011", "--out", str(out)]) == 0
+    with np.load(out, allow_pickle=False) as z:
+        assert z["syn"].sum() == 6394 and (z["syn"] > 0).sum() == 2194
+        np.testing.assert_array_equal(z["gap"], z["gap"].T)
+
+
+def test_run_preset_with_video_and_plots(tmp_path, capsys):
+    out, video = tmp_path / "r.nc", tmp_path / "r.mp4"
+    rc = main(["run", "gentle-posterior", "--duration", "2", "--out", str(out), "--video",
+               str(video), "--quiet"])
+    assert rc == 0, capsys.readouterr().err
+    assert "mean signed speed" in capsys.readouterr().out
+    from modworm.engine import load_dataset
+    from modworm.plot import frame_count
+
+    ds = load_dataset(out)
+    for v in ("x", "y", "phi", "muscle_force", "midline_x", "midline_y", "V", "Vth"):
+        assert v in ds, v
+    assert ds.x.shape == (200, 24) and ds.midline_x.shape == (200, 192)
+    assert ds.muscle_force.shape == (200, 48)
+
+    import imageio_ffmpeg
+
+    n_frames, _ = imageio_ffmpeg.count_frames_and_secs(str(video))
+    assert n_frames == frame_count(float(ds.time[-1]), 25.0, 1.0)
+    for kind in ("trajectory", "kymograph", "muscles", "raster"):
+        png = tmp_path / f"{kind}.png"
+        assert main(["plot", kind, str(out), "--out", str(png)]) == 0
+        assert png.stat().st_size > 5_000
+
+
+def test_run_refuses_bad_muscle_map_and_long_delay(tmp_path, capsys):
+    bad = tmp_path / "map.npz"
+    np.savez(bad, neurons=np.array(["AVAL"]), muscles=np.array(["MDL01"]),
+             map=np.zeros((3, 3)))
+    rc = main(["run", "gentle-posterior", "--muscle-map", str(bad), "--duration", "1",
+               "--out", str(tmp_path / "r.nc"), "--quiet"])
+    assert rc == 2
+    assert "map" in capsys.readouterr().err
+    rc = main(["run", "gentle-posterior", "--feedback-delay", "3", "--duration", "2",
+               "--out", str(tmp_path / "r.nc"), "--quiet"])
+    assert rc == 2
+    assert "delay" in capsys.readouterr().err
