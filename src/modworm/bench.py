@@ -72,8 +72,9 @@ def bench_neural(durations_s=(10.0, 60.0), *, scipy: bool = True, scipy_duration
     """Nervous system alone (raw Varshney 2011, gentle posterior touch).
 
     Compile time: the first 1 s run minus the second. For each duration the faster of
-    two runs is reported (the first pays one-off set-up such as array transfers). SciPy BDF (rtol 1e-8, atol 1e-6, JAX Jacobian) on
-    ``scipy_duration_s`` of the same run gives the reference speed.
+    two runs is reported (the first pays one-off set-up such as array transfers).
+    SciPy BDF (rtol 1e-8, atol 1e-6, JAX Jacobian) on ``scipy_duration_s`` of the
+    same run gives the reference speed.
     """
     from modworm.engine import scipy_reference_neural, simulate_neural
     from modworm.engine._grid import random_initial_state, stimulus_grid, time_grid
