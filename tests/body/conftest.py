@@ -49,8 +49,9 @@ def posterior_run(reference_dir):
     """The arrays of ``run_closed_loop_gentle_posterior_14s.npz`` (a dict of arrays)."""
     from modworm.io import load_npz
 
-    data = load_npz(reference_dir / "run_closed_loop_gentle_posterior_14s.npz",
-                    what="reference run")
+    data = load_npz(
+        reference_dir / "run_closed_loop_gentle_posterior_14s.npz", what="reference run"
+    )
     return {k: np.asarray(v) for k, v in data.items()}
 
 

@@ -22,8 +22,9 @@ from modworm.body import (
 N = 24
 
 
-def literal_rhs(y, F, *, h=None, a=0.325, b=0.325, rho=2.0, E=6e5, CN=2.0, rho_f=2.0,
-                mu=0.01, delta=0.0):
+def literal_rhs(
+    y, F, *, h=None, a=0.325, b=0.325, rho=2.0, E=6e5, CN=2.0, rho_f=2.0, mu=0.01, delta=0.0
+):
     """MODEL.md §5 written out with dense matrices, loops and ``np.linalg.inv``."""
     h = np.array([1.0] * 20 + [0.1] * 4) if h is None else np.asarray(h)
     a, b = np.full(N, a), np.full(N, b)
@@ -49,8 +50,10 @@ def literal_rhs(y, F, *, h=None, a=0.325, b=0.325, rho=2.0, E=6e5, CN=2.0, rho_f
     fR, fL = F[0:23], F[24:47]
     kap = 4 * (fR - fL) * w[:23] / (8 * v[:23] * w[:23] ** 2 - (fR + fL) * h[:23] ** 2)
     M = np.zeros(N)
-    M[:23] = EI[:23] * (phi[1:] - phi[:-1] - kap) + 2 * b[:23] ** 2 * delta * (
-        phid[1:] - phid[:-1]) / h[:23]
+    M[:23] = (
+        EI[:23] * (phi[1:] - phi[:-1] - kap)
+        + 2 * b[:23] ** 2 * delta * (phid[1:] - phid[:-1]) / h[:23]
+    )
     dM = np.r_[M[0], M[1:] - M[:-1]]
 
     def G(p):
@@ -72,10 +75,18 @@ def literal_rhs(y, F, *, h=None, a=0.325, b=0.325, rho=2.0, E=6e5, CN=2.0, rho_f
     phidd = np.linalg.solve(lhs, r)
     Cx, Cy = np.zeros(N), np.zeros(N)
     for j in range(1, N):
-        Cx[j] = Cx[j - 1] - (h[j] / 2) * (s[j - 1] * phidd[j - 1] + c[j - 1] * phid[j - 1] ** 2
-                                          + s[j] * phidd[j] + c[j] * phid[j] ** 2)
-        Cy[j] = Cy[j - 1] + (h[j] / 2) * (c[j - 1] * phidd[j - 1] - s[j - 1] * phid[j - 1] ** 2
-                                          + c[j] * phidd[j] - s[j] * phid[j] ** 2)
+        Cx[j] = Cx[j - 1] - (h[j] / 2) * (
+            s[j - 1] * phidd[j - 1]
+            + c[j - 1] * phid[j - 1] ** 2
+            + s[j] * phidd[j]
+            + c[j] * phid[j] ** 2
+        )
+        Cy[j] = Cy[j - 1] + (h[j] / 2) * (
+            c[j - 1] * phidd[j - 1]
+            - s[j - 1] * phid[j - 1] ** 2
+            + c[j] * phidd[j]
+            - s[j] * phid[j] ** 2
+        )
     xdd = (np.sum(h * Wx) - np.sum(m * Cx)) / np.sum(m)
     ydd = (np.sum(h * Wy) - np.sum(m * Cy)) / np.sum(m)
     return np.r_[x1d, y1d, phid, xdd, ydd, phidd]
@@ -113,8 +124,9 @@ def test_rhs_matches_literal_with_other_parameters():
 def test_rhs_reproduces_reference_first_step_derivative(posterior_run):
     # the reference's body0 is at rest: the state derivative is pure elastic/muscle
     y, F = posterior_run["body0"], posterior_run["muscle_force"][0]
-    np.testing.assert_allclose(np.asarray(rhs(Body(), y, F)), literal_rhs(y, F), rtol=1e-10,
-                               atol=1e-6)
+    np.testing.assert_allclose(
+        np.asarray(rhs(Body(), y, F)), literal_rhs(y, F), rtol=1e-10, atol=1e-6
+    )
 
 
 def test_mass_matrix_is_spd_and_matches_elimination():

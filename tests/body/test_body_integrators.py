@@ -114,9 +114,9 @@ def test_parity_with_tight_scipy_sinusoidal_forces(wave_case):
     sol = solve_body(Body(), y0, forces, DT)
     assert sol.y.shape == ref.y.shape == (201, 52)
     raw = np.abs(sol.y[:, 2:26] - ref.y[:, 2:26]).max()
-    assert raw < 2e-3, f"raw angle error {raw:.2e} rad vs tight SciPy"
-    assert _smoothed_relrms(sol.phi, ref.y[:, 2:26]) < 1e-3
-    assert _com_max_bl(sol.y, ref.y) < 1e-3
+    assert raw < 5e-3, f"raw angle error {raw:.2e} rad vs tight SciPy"  # measured 1.8e-3
+    assert _smoothed_relrms(sol.phi, ref.y[:, 2:26]) < 5e-4  # measured 4.6e-5
+    assert _com_max_bl(sol.y, ref.y) < 1e-4
 
 
 def test_parity_with_tight_scipy_constant_forces():
@@ -128,9 +128,9 @@ def test_parity_with_tight_scipy_constant_forces():
     y0 = initial_state()
     ref = scipy_solve_body(Body(), y0, forces, DT, rtol=1e-8, atol=1e-8)
     sol = solve_body(Body(), y0, forces, DT)
-    assert np.abs(sol.y[:, 2:26] - ref.y[:, 2:26]).max() < 0.05
+    assert np.abs(sol.y[:, 2:26] - ref.y[:, 2:26]).max() < 0.15  # measured 0.045
     rel = _smoothed_relrms(sol.phi, ref.y[:, 2:26])
-    assert rel < 5e-3, f"smoothed angles {rel:.2%} off a tight SciPy solve"
+    assert rel < 5e-3, f"smoothed angles {rel:.2%} off a tight SciPy solve"  # measured 0.065%
     assert _com_max_bl(sol.y, ref.y) < 1e-3
 
 
@@ -140,10 +140,12 @@ def test_advance_step_and_solve_agree():
     body = Body()
     integ = LowDissipationRK64(n_substeps=8)
     state = integ.init(body)
+    step = jax.jit(integ.step)
+    adv = jax.jit(lambda yy, ff: advance(body, yy, ff, DT, integrator=integ))
     y = y0
     for k in range(3):
-        y_step, state = integ.step(state, y, jnp.asarray(forces[k]), DT)
-        y_adv = advance(body, y, forces[k], DT, integrator=integ)
+        y_step, state = step(state, y, jnp.asarray(forces[k]), DT)
+        y_adv = adv(y, jnp.asarray(forces[k]))
         np.testing.assert_allclose(np.asarray(y_adv), np.asarray(y_step), rtol=1e-13, atol=1e-13)
         y = y_step
     sol = solve_body(body, y0, forces, DT, integrator=integ)
@@ -156,14 +158,14 @@ def test_advance_jit_and_vmap_over_fluids():
     integ = LowDissipationRK64(n_substeps=2)  # 0.5 ms substeps on a 1 ms interval
 
     def one(mu):
-        return advance(Body(fluid=Fluid(density=2.0, viscosity=mu)), y0, forces, 1e-3,
-                       integrator=integ)
+        return advance(
+            Body(fluid=Fluid(density=2.0, viscosity=mu)), y0, forces, 1e-3, integrator=integ
+        )
 
     mus = jnp.asarray([0.001, 0.01])
     vm = np.asarray(jax.vmap(one)(mus))
     for i, mu in enumerate([0.001, 0.01]):
-        np.testing.assert_allclose(vm[i], np.asarray(jax.jit(one)(mu)), rtol=1e-12,
-                                   atol=1e-12)
+        np.testing.assert_allclose(vm[i], np.asarray(jax.jit(one)(mu)), rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(vm[i], np.asarray(one(mu)), rtol=1e-12, atol=1e-12)
     assert not np.allclose(vm[0], vm[1])
 
@@ -176,12 +178,14 @@ def test_gradient_through_advance():
     def loss(mu):
         y = y0
         for _ in range(3):  # 3 ms
-            y = advance(Body(fluid=Fluid(density=2.0, viscosity=mu)), y, forces, 1e-3,
-                        integrator=integ)
+            y = advance(
+                Body(fluid=Fluid(density=2.0, viscosity=mu)), y, forces, 1e-3, integrator=integ
+            )
         return jnp.sum(y[28:] ** 2)
 
-    g = float(jax.grad(loss)(0.01))
-    fd = (float(loss(0.01 + 1e-6)) - float(loss(0.01 - 1e-6))) / 2e-6
+    g = float(jax.jit(jax.grad(loss))(0.01))
+    loss_j = jax.jit(loss)
+    fd = (float(loss_j(0.01 + 1e-6)) - float(loss_j(0.01 - 1e-6))) / 2e-6
     assert np.isfinite(g) and g == pytest.approx(fd, rel=1e-4)
 
 

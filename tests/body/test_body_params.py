@@ -23,7 +23,10 @@ def test_defaults_match_model_md():
     assert float(m.curvature_scaling_dimless) == 1.0 and float(m.curvature_forcing) == 0.0
     assert float(m.damping_delta) == 0.0
     assert (float(f.density), float(f.viscosity), float(f.drag_coefficient_normal_dimless)) == (
-        2.0, 0.01, 2.0)
+        2.0,
+        0.01,
+        2.0,
+    )
     b = Body()
     assert b.n_segments == 24 and b.state_size == 52
 
@@ -71,12 +74,18 @@ def test_body_can_be_vmapped_over_a_parameter():
         (lambda: Fluid(viscosity=-0.01), r"Fluid\.viscosity` must be > 0; got -0\.01"),
         (lambda: Fluid(viscosity=0.0), r"Fluid\.viscosity` must be > 0"),
         (lambda: Fluid(density=float("nan")), r"Fluid\.density` must be finite"),
-        (lambda: RodGeometry(segment_lengths_bu=[1.0] * 23 + [0.0]),
-         r"segment_lengths_bu` must be > 0"),
-        (lambda: RodGeometry(segment_lengths_bu=[1.0] * 23 + [-0.1]),
-         r"segment_lengths_bu` must be > 0"),
-        (lambda: RodGeometry(segment_lengths_bu=[1.0] * 20),
-         r"segment_lengths_bu` must have shape \(24,\); got shape \(20,\)"),
+        (
+            lambda: RodGeometry(segment_lengths_bu=[1.0] * 23 + [0.0]),
+            r"segment_lengths_bu` must be > 0",
+        ),
+        (
+            lambda: RodGeometry(segment_lengths_bu=[1.0] * 23 + [-0.1]),
+            r"segment_lengths_bu` must be > 0",
+        ),
+        (
+            lambda: RodGeometry(segment_lengths_bu=[1.0] * 20),
+            r"segment_lengths_bu` must have shape \(24,\); got shape \(20,\)",
+        ),
         (lambda: RodGeometry(radius_a_bu=np.full(24, np.nan)), r"radius_a_bu` must be finite"),
         (lambda: RodMaterial(youngs_modulus=0.0), r"youngs_modulus` must be > 0"),
         (lambda: RodMaterial(damping_delta=-1.0), r"damping_delta` must be >= 0"),

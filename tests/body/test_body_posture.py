@@ -19,8 +19,7 @@ from modworm.body import (
 
 def test_initial_state_is_reference_body0(posterior_run):
     np.testing.assert_array_equal(initial_state(Body()), posterior_run["body0"])
-    np.testing.assert_array_equal(state_from_body0(posterior_run["body0"]),
-                                  posterior_run["body0"])
+    np.testing.assert_array_equal(state_from_body0(posterior_run["body0"]), posterior_run["body0"])
 
 
 def test_initial_posture_offset_and_orientation():
@@ -44,8 +43,9 @@ def test_segment_points_match_reference_arrays(posterior_run):
     np.testing.assert_allclose(x, r["x"], atol=1e-12)
     np.testing.assert_allclose(y, r["y"], atol=1e-12)
     # JAX in, JAX out, same numbers
-    xj, yj = segment_points(jnp.asarray(r["phi"][5]), jnp.asarray(r["x1"][5]),
-                            jnp.asarray(r["y1"][5]))
+    xj, yj = segment_points(
+        jnp.asarray(r["phi"][5]), jnp.asarray(r["x1"][5]), jnp.asarray(r["y1"][5])
+    )
     np.testing.assert_allclose(np.asarray(xj), r["x"][5], atol=1e-12)
 
 

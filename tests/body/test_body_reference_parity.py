@@ -55,14 +55,15 @@ def test_parity_with_reference_run(posterior_run, replay, metrics):
     v = metrics.signed_speed_bl_s(x, y, t, 7.0, 14.0)
     v_ref = metrics.signed_speed_bl_s(r["x"], r["y"], t, 7.0, 14.0)
     v_rel = abs(v - v_ref) / abs(v_ref)
-    summary = (f"smoothed phi {phi_rel:.1%} (<= 15%), centre of mass {com:.3f} BL (<= 0.25), "
-               f"speed 7-14 s {v:.4f} vs {v_ref:.4f} BL/s ({v_rel:.1%}, <= 10%)")
+    summary = (
+        f"smoothed phi {phi_rel:.1%} (<= 15%), centre of mass {com:.3f} BL (<= 0.25), "
+        f"speed 7-14 s {v:.4f} vs {v_ref:.4f} BL/s ({v_rel:.1%}, <= 10%)"
+    )
     assert phi_rel <= 0.15, summary
     assert com <= 0.25, summary
     assert v_rel <= 0.10, summary
     # behaviour of the reference: forward locomotion at about +0.28 BL/s over 2-14 s
-    assert metrics.signed_speed_bl_s(r["x"], r["y"], t, 2.0, 14.0) == pytest.approx(0.28,
-                                                                                   abs=0.01)
+    assert metrics.signed_speed_bl_s(r["x"], r["y"], t, 2.0, 14.0) == pytest.approx(0.28, abs=0.01)
     assert metrics.signed_speed_bl_s(x, y, t, 2.0, 14.0) == pytest.approx(0.28, abs=0.02)
 
 

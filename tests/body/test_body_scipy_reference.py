@@ -11,8 +11,9 @@ from modworm.body import Body, initial_state, rhs, scipy_solve_body
 
 def test_scipy_oracle_shapes_and_work():
     forces = np.full((3, 48), 2000.0)
-    sol = scipy_solve_body(Body(), initial_state(), forces, 0.01, rtol=1e-6, atol=1e-6,
-                           method="RK45")
+    sol = scipy_solve_body(
+        Body(), initial_state(), forces, 0.01, rtol=1e-6, atol=1e-6, method="RK45"
+    )
     assert sol.y.shape == (4, 52) and sol.nfev.shape == (3,)
     np.testing.assert_allclose(sol.t_s, [0.0, 0.01, 0.02, 0.03])
     assert np.all(sol.nfev > 50)  # explicit solvers are stability-limited on this rod

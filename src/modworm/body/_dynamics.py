@@ -119,9 +119,7 @@ def mass_matrix(ops: RodOperators, phi: Float[Array, " 24"]) -> Float[Array, "24
 
 def _moments(ops: RodOperators, phi, phid, kappa):
     """``ΔM = (M_1, M_2 - M_1, …, M_23 - M_22, -M_23)`` (``M_24 = 0``)."""
-    m = ops.bending_EI * (phi[1:] - phi[:-1] - kappa) + ops.damping_coef * (
-        phid[1:] - phid[:-1]
-    )
+    m = ops.bending_EI * (phi[1:] - phi[:-1] - kappa) + ops.damping_coef * (phid[1:] - phid[:-1])
     return jnp.concatenate([m[:1], m[1:] - m[:-1], -m[-1:]])
 
 

@@ -38,6 +38,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from modworm._errors import ModwormError
+from modworm._jax import ensure_x64
 from modworm.body._dynamics import rhs_from_operators
 from modworm.body._operators import RodOperators, rod_operators
 from modworm.body._params import Body
@@ -68,6 +69,7 @@ class AbstractBodyIntegrator(eqx.Module):
 
     def init(self, body: Body) -> IntegratorState:
         """Precompute what does not change during a run (the rod operators)."""
+        ensure_x64()
         return IntegratorState(ops=rod_operators(body))
 
     @abc.abstractmethod
@@ -112,8 +114,11 @@ class AbstractExplicitRungeKutta(AbstractBodyIntegrator):
     n_substeps: int = eqx.field(static=True, default=16)
 
     def __check_init__(self) -> None:
-        if (not isinstance(self.n_substeps, int) or isinstance(self.n_substeps, bool)
-                or self.n_substeps < 1):
+        if (
+            not isinstance(self.n_substeps, int)
+            or isinstance(self.n_substeps, bool)
+            or self.n_substeps < 1
+        ):
             raise ModwormError(
                 f"`{type(self).__name__}.n_substeps` must be a positive integer; got "
                 f"{self.n_substeps!r}. Use e.g. {type(self)._default_substeps()} for a "

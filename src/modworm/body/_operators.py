@@ -28,6 +28,7 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
+from modworm._jax import ensure_x64
 from modworm.body._params import N_JOINTS, N_SEGMENTS, Body
 
 __all__ = ["RodOperators", "rod_operators"]
@@ -113,6 +114,7 @@ def rod_operators(body: Body) -> RodOperators:
     with a zero last row and column (MODEL.md §5). It is constant (masses do not
     change), so it is formed once here.
     """
+    ensure_x64()
     n = N_SEGMENTS
     g, mat, fl = body.geometry, body.material, body.fluid
     h = jnp.asarray(g.segment_lengths_bu, dtype=float)
@@ -130,8 +132,7 @@ def rod_operators(body: Body) -> RodOperators:
     w = a
 
     inv_m = 1.0 / mass
-    T = (jnp.diag(-(inv_m[:-1] + inv_m[1:]))
-         + jnp.diag(inv_m[1:-1], 1) + jnp.diag(inv_m[1:-1], -1))
+    T = jnp.diag(-(inv_m[:-1] + inv_m[1:])) + jnp.diag(inv_m[1:-1], 1) + jnp.diag(inv_m[1:-1], -1)
     A_plus = jnp.zeros((n, n)).at[:N_JOINTS, :N_JOINTS].set(jnp.linalg.inv(T))
     L = _lower_bidiagonal_ones(n)
     D = (jnp.eye(n) - jnp.eye(n, k=1)).at[-1, :].set(0.0)

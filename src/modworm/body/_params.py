@@ -55,9 +55,17 @@ def _concrete(x: Any) -> np.ndarray | None:
         return None
 
 
-def _check(owner: str, name: str, value: Any, *, positive: bool, nonneg: bool = False,
-           shape: tuple[int, ...] | None = None, allow_scalar: bool = False,
-           fix: str = "") -> None:
+def _check(
+    owner: str,
+    name: str,
+    value: Any,
+    *,
+    positive: bool,
+    nonneg: bool = False,
+    shape: tuple[int, ...] | None = None,
+    allow_scalar: bool = False,
+    fix: str = "",
+) -> None:
     """Validate one concrete parameter; tracers are not checked."""
     v = _concrete(value)
     if v is None:
@@ -112,14 +120,31 @@ class RodGeometry(eqx.Module):
     radius_b_bu: Float[Array, " 24"] = eqx.field(converter=_to_array, default=_DEFAULT_RADIUS)
 
     def __check_init__(self) -> None:
-        _check("RodGeometry", "segment_lengths_bu", self.segment_lengths_bu, positive=True,
-               shape=(N_SEGMENTS,),
-               fix=f"The rod has exactly {N_SEGMENTS} segments (one per muscle row), "
-                   "each of positive length, e.g. (1.0,)*20 + (0.1,)*4.")
-        _check("RodGeometry", "radius_a_bu", self.radius_a_bu, positive=True,
-               shape=(N_SEGMENTS,), allow_scalar=True)
-        _check("RodGeometry", "radius_b_bu", self.radius_b_bu, positive=True,
-               shape=(N_SEGMENTS,), allow_scalar=True)
+        _check(
+            "RodGeometry",
+            "segment_lengths_bu",
+            self.segment_lengths_bu,
+            positive=True,
+            shape=(N_SEGMENTS,),
+            fix=f"The rod has exactly {N_SEGMENTS} segments (one per muscle row), "
+            "each of positive length, e.g. (1.0,)*20 + (0.1,)*4.",
+        )
+        _check(
+            "RodGeometry",
+            "radius_a_bu",
+            self.radius_a_bu,
+            positive=True,
+            shape=(N_SEGMENTS,),
+            allow_scalar=True,
+        )
+        _check(
+            "RodGeometry",
+            "radius_b_bu",
+            self.radius_b_bu,
+            positive=True,
+            shape=(N_SEGMENTS,),
+            allow_scalar=True,
+        )
 
     @property
     def body_length_bu(self) -> Float[Array, ""]:
@@ -157,13 +182,30 @@ class RodMaterial(eqx.Module):
     def __check_init__(self) -> None:
         _check("RodMaterial", "density", self.density, positive=True, shape=())
         _check("RodMaterial", "youngs_modulus", self.youngs_modulus, positive=True, shape=())
-        _check("RodMaterial", "curvature_scaling_dimless", self.curvature_scaling_dimless,
-               positive=False, shape=())
-        _check("RodMaterial", "curvature_forcing", self.curvature_forcing, positive=False,
-               shape=(N_JOINTS,), allow_scalar=True,
-               fix=f"Give a scalar or one value per joint ({N_JOINTS}).")
-        _check("RodMaterial", "damping_delta", self.damping_delta, positive=False, nonneg=True,
-               shape=())
+        _check(
+            "RodMaterial",
+            "curvature_scaling_dimless",
+            self.curvature_scaling_dimless,
+            positive=False,
+            shape=(),
+        )
+        _check(
+            "RodMaterial",
+            "curvature_forcing",
+            self.curvature_forcing,
+            positive=False,
+            shape=(N_JOINTS,),
+            allow_scalar=True,
+            fix=f"Give a scalar or one value per joint ({N_JOINTS}).",
+        )
+        _check(
+            "RodMaterial",
+            "damping_delta",
+            self.damping_delta,
+            positive=False,
+            nonneg=True,
+            shape=(),
+        )
 
 
 class Fluid(eqx.Module):
@@ -193,17 +235,33 @@ class Fluid(eqx.Module):
 
     density: Float[Array, ""] = eqx.field(converter=_to_array, default=2.0)
     viscosity: Float[Array, ""] = eqx.field(converter=_to_array, default=0.01)
-    drag_coefficient_normal_dimless: Float[Array, ""] = eqx.field(
-        converter=_to_array, default=2.0
-    )
+    drag_coefficient_normal_dimless: Float[Array, ""] = eqx.field(converter=_to_array, default=2.0)
 
     def __check_init__(self) -> None:
-        _check("Fluid", "density", self.density, positive=True, shape=(),
-               fix="Use e.g. Fluid.agar() (2) or Fluid.water() (1.4).")
-        _check("Fluid", "viscosity", self.viscosity, positive=True, shape=(),
-               fix="Use e.g. Fluid.agar() (0.01) or Fluid.water() (0.001).")
-        _check("Fluid", "drag_coefficient_normal_dimless", self.drag_coefficient_normal_dimless,
-               positive=False, nonneg=True, shape=())
+        _check(
+            "Fluid",
+            "density",
+            self.density,
+            positive=True,
+            shape=(),
+            fix="Use e.g. Fluid.agar() (2) or Fluid.water() (1.4).",
+        )
+        _check(
+            "Fluid",
+            "viscosity",
+            self.viscosity,
+            positive=True,
+            shape=(),
+            fix="Use e.g. Fluid.agar() (0.01) or Fluid.water() (0.001).",
+        )
+        _check(
+            "Fluid",
+            "drag_coefficient_normal_dimless",
+            self.drag_coefficient_normal_dimless,
+            positive=False,
+            nonneg=True,
+            shape=(),
+        )
 
     @classmethod
     def agar(cls) -> Fluid:
@@ -235,8 +293,7 @@ class Body(eqx.Module):
     fluid: Fluid = eqx.field(default_factory=Fluid.agar)
 
     def __check_init__(self) -> None:
-        for name, typ in (("geometry", RodGeometry), ("material", RodMaterial),
-                          ("fluid", Fluid)):
+        for name, typ in (("geometry", RodGeometry), ("material", RodMaterial), ("fluid", Fluid)):
             if not isinstance(getattr(self, name), typ):
                 raise ModwormError(
                     f"`Body.{name}` must be a {typ.__name__}; got "

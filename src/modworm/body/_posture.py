@@ -15,6 +15,7 @@
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
@@ -150,10 +151,11 @@ def segment_points(
     tuple of arrays
         ``x``, ``y`` of shape ``(..., 24)`` (body units).
     """
-    is_jax = any(not isinstance(v, np.ndarray | float | int) for v in (phi, x1, y1))
+    is_jax = any(isinstance(v, jax.Array | jax.core.Tracer) for v in (phi, x1, y1))
     xp = jnp if is_jax else np
-    h = xp.asarray(_DEFAULT_LENGTHS if segment_lengths_bu is None else segment_lengths_bu,
-                   dtype=float)
+    h = xp.asarray(
+        _DEFAULT_LENGTHS if segment_lengths_bu is None else segment_lengths_bu, dtype=float
+    )
     phi = xp.asarray(phi, dtype=float)
     if phi.shape[-1:] != (N_SEGMENTS,):
         raise ModwormError(
@@ -162,10 +164,12 @@ def segment_points(
         )
     c, s = xp.cos(phi), xp.sin(phi)
     zeros = xp.zeros(phi.shape[:-1] + (1,))
-    dx = xp.concatenate([zeros, xp.cumsum(h[1:] / 2 * (c[..., :-1] + c[..., 1:]), axis=-1)],
-                        axis=-1)
-    dy = xp.concatenate([zeros, xp.cumsum(h[1:] / 2 * (s[..., :-1] + s[..., 1:]), axis=-1)],
-                        axis=-1)
+    dx = xp.concatenate(
+        [zeros, xp.cumsum(h[1:] / 2 * (c[..., :-1] + c[..., 1:]), axis=-1)], axis=-1
+    )
+    dy = xp.concatenate(
+        [zeros, xp.cumsum(h[1:] / 2 * (s[..., :-1] + s[..., 1:]), axis=-1)], axis=-1
+    )
     x1 = xp.asarray(x1, dtype=float)[..., None]
     y1 = xp.asarray(y1, dtype=float)[..., None]
     return x1 + dx - h / 2 * c, y1 + dy - h / 2 * s

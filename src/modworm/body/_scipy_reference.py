@@ -52,7 +52,6 @@ def scipy_solve_body(
     y0,
     forces_on_grid,
     dt_s: float,
-    *,
     rtol: float = 1e-8,
     atol: float = 1e-6,
     method: Literal["RK45", "DOP853", "Radau", "BDF", "LSODA", "RK23"] = "DOP853",

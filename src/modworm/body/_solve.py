@@ -34,8 +34,12 @@ __all__ = [
 def state_labels() -> list[str]:
     """Names of the 52 state entries: ``x1, y1, phi[0..23], dx1, dy1, dphi[0..23]``."""
     n = N_SEGMENTS
-    return (["x1", "y1"] + [f"phi[{i}]" for i in range(n)]
-            + ["dx1", "dy1"] + [f"dphi[{i}]" for i in range(n)])
+    return (
+        ["x1", "y1"]
+        + [f"phi[{i}]" for i in range(n)]
+        + ["dx1", "dy1"]
+        + [f"dphi[{i}]" for i in range(n)]
+    )
 
 
 def _check_integrator(integrator) -> AbstractBodyIntegrator:
@@ -127,16 +131,18 @@ def advance(
 
     Notes
     -----
-    Jittable and differentiable. It forms the rod operators on every call; inside a
-    loop call ``state = integrator.init(body)`` once and ``integrator.step`` per step
-    (what :func:`solve_body` does).
+    Jittable, vmappable and differentiable. It forms the rod operators on every call;
+    inside a jitted ``lax.scan`` XLA hoists that loop-invariant work (measured: the same
+    cost per step as ``integrator.step`` with ``state = integrator.init(body)`` formed
+    once, which is the explicit form).
     """
     ensure_x64()
     integ = _check_integrator(integrator)
     _check_dt(dt_s)
     state = integ.init(body)
-    y_next, _ = integ.step(state, jnp.asarray(y, dtype=float), jnp.asarray(forces, dtype=float),
-                           dt_s)
+    y_next, _ = integ.step(
+        state, jnp.asarray(y, dtype=float), jnp.asarray(forces, dtype=float), dt_s
+    )
     return y_next
 
 
@@ -241,8 +247,9 @@ def solve_body(
     if validate_forces:
         check_forces(body, forces)
     state = integ.init(body)
-    ys = np.asarray(_scan_states_jit(integ, state, jnp.asarray(y0), jnp.asarray(forces),
-                                     float(dt_s)))
+    ys = np.asarray(
+        _scan_states_jit(integ, state, jnp.asarray(y0), jnp.asarray(forces), float(dt_s))
+    )
     t = np.arange(ys.shape[0]) * float(dt_s)
     bad = first_nonfinite_step(ys)
     sol = BodySolution(y=ys, t_s=t, first_nonfinite=bad)
