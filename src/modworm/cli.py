@@ -377,8 +377,17 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+#: XLA CPU option set by the command line (unless XLA_FLAGS is already set): measured
+#: ~10% faster closed loop and ~40% shorter compilation (docs/body.md, README).
+CLI_XLA_FLAGS = "--xla_cpu_use_fusion_emitters=false"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``modworm`` command; returns the exit code."""
+    import os
+
+    if "jax" not in sys.modules:  # only effective before JAX starts
+        os.environ.setdefault("XLA_FLAGS", CLI_XLA_FLAGS)
     parser = _parser()
     args = parser.parse_args(argv)
     logging.basicConfig(level=getattr(logging, args.log_level), format="%(levelname)s %(message)s")

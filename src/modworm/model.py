@@ -252,13 +252,14 @@ def simulate_model(
     ops = _prepare(nint, system, dt_s)
     bstate = bint.init(model.body)
     muscles = model.muscles
-    I_j, VE_j, F_j = jnp.asarray(I), jnp.asarray(VE), jnp.asarray(F)
+    I_j = jnp.asarray(I)
     buf = ring_init(fb_steps[1], n)
     mstate = muscles.init_state()
 
     def rows(start, length):
+        # host-side slicing: one transfer per chunk instead of device gathers
         idx = np.minimum(np.arange(start, start + length + 1), T - 1)
-        return I_j[idx], VE_j[idx[:-1]], F_j[idx[:-1]]
+        return jnp.asarray(I[idx]), jnp.asarray(VE[idx[:-1]]), jnp.asarray(F[idx[:-1]])
 
     def chunk(integ, integ_ops, carry, start, length):
         I_rows, VE_rows, F_rows = rows(start, length)

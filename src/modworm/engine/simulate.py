@@ -151,7 +151,7 @@ def simulate_neural(
 
     def rows(start: int, length: int):
         idx = np.minimum(np.arange(start, start + length + 1), T - 1)
-        return I_j[idx]
+        return jnp.asarray(I[idx])  # host-side slicing, one transfer per chunk
 
     if n_startup > 0:
         fops = _prepare(fine, system, dt_s)
