@@ -201,7 +201,7 @@ def simulate_model(
     ensure_x64()
     from modworm.body import initial_state
     from modworm.engine import CrankNicolsonStaggered
-    from modworm.engine._chunks import first_nonfinite, run_in_chunks
+    from modworm.engine._chunks import first_nonfinite, report_blowup, run_in_chunks
     from modworm.engine._grid import (
         check_finite_array,
         initial_neural_state,
@@ -349,21 +349,9 @@ def simulate_model(
         wall_s=wall,
     )
     if failure is not None:
-        saved = None
-        if blowup_path is not None:
-            from modworm.engine import save_dataset
-
-            saved = save_dataset(ds, blowup_path)
-        msg = (
-            f"the simulation became non-finite at t = {time_s:.4f} s in {where}; the "
-            f"{ds.sizes['time']} grid steps before were kept"
-            + (f" and saved to {str(saved)!r}" if saved else "")
-            + ". Check the stimulus, forces and body parameters (e.g. viscosity, segment "
-            "lengths), or use a smaller dt."
-        )
-        if throw:
-            raise SimulationBlowUpError(msg, time_s=time_s, where=where, partial=ds, saved_to=saved)
-        log.warning(msg)
+        report_blowup(ds, time_s=time_s, where=where, blowup_path=blowup_path, throw=throw,
+                      hint="Check the stimulus, forces and body parameters (e.g. viscosity, "
+                           "segment lengths), or use a smaller dt.")
     return ds
 
 

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["run_in_chunks", "first_nonfinite"]
+__all__ = ["run_in_chunks", "first_nonfinite", "report_blowup"]
 
 ProgressFn = Callable[[float, float], None]
 
@@ -73,3 +74,24 @@ def run_in_chunks(
             progress((t_offset_steps + done) * dt_s, total * dt_s)
     outputs = {k: np.concatenate(v, axis=0) for k, v in pieces.items()}
     return carry, outputs, failure
+
+
+def report_blowup(ds, *, time_s: float, where: str, blowup_path, throw: bool, hint: str):
+    """Save the partial result (if asked) and raise or log a blow-up message.
+
+    ``ds`` holds the grid steps computed before the failure.
+    """
+    from modworm._errors import SimulationBlowUpError
+    from modworm.engine.result import save_dataset
+
+    saved = save_dataset(ds, blowup_path) if blowup_path is not None else None
+    n = ds.sizes["time"]
+    msg = (
+        f"the simulation became non-finite at t = {time_s:.4f} s in {where}; the {n} grid "
+        f"steps before (up to t = {float(ds.time[-1]):.4f} s) were kept"
+        + (f" and saved to {str(saved)!r}" if saved else "")
+        + f". {hint}"
+    )
+    if throw:
+        raise SimulationBlowUpError(msg, time_s=time_s, where=where, partial=ds, saved_to=saved)
+    logging.getLogger("modworm").warning(msg)

@@ -12,12 +12,12 @@ import jax.numpy as jnp
 import numpy as np
 import xarray as xr
 
-from modworm._errors import ModwormError, SimulationBlowUpError
+from modworm._errors import ModwormError
 from modworm._jax import ensure_x64
-from modworm.engine._chunks import run_in_chunks
+from modworm.engine._chunks import report_blowup, run_in_chunks
 from modworm.engine._grid import check_finite_array, initial_neural_state, stimulus_grid, time_grid
 from modworm.engine.neural_integrator import CrankNicolsonStaggered
-from modworm.engine.result import neural_dataset, save_dataset
+from modworm.engine.result import neural_dataset
 
 __all__ = ["simulate_neural", "load_initial_state", "STARTUP_S"]
 
@@ -233,16 +233,6 @@ def simulate_neural(
         status=status,
     )
     if failure is not None:
-        saved = None
-        if blowup_path is not None:
-            saved = save_dataset(ds, blowup_path)
-        msg = (
-            f"the simulation became non-finite at t = {time_s:.4f} s in {where}; "
-            f"{T_done} grid steps (up to t = {t[T_done - 1]:.4f} s) were computed"
-            + (f" and saved to {str(saved)!r}" if saved else "")
-            + ". Check the stimulus amplitudes and parameters, or use a smaller dt."
-        )
-        if throw:
-            raise SimulationBlowUpError(msg, time_s=time_s, where=where, partial=ds, saved_to=saved)
-        log.warning(msg)
+        report_blowup(ds, time_s=time_s, where=where, blowup_path=blowup_path, throw=throw,
+                      hint="Check the stimulus amplitudes and parameters, or use a smaller dt.")
     return ds
