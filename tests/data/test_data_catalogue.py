@@ -95,3 +95,21 @@ def test_cook_data_are_si5_corrected_july_2020():
     assert cook2019_source_spreadsheet() == (
         "SI 5 Connectome adjacency matrices, corrected July 2020.xlsx"
     )
+
+
+def test_c302_soma_positions_cover_every_neuron_when_installed():
+    import importlib.util
+
+    import numpy as np
+
+    from modworm.data import catalogue
+
+    if importlib.util.find_spec("c302") is None:
+        import pytest
+
+        pytest.skip("c302 is not installed (optional: pip install --no-deps c302==0.12.1)")
+    cat = catalogue()
+    pos = cat.position_um
+    assert np.isfinite(pos).all()
+    # head (nerve ring) neurons are anterior of the tail's PLM touch neurons
+    assert pos[cat.index("AVAL")] < pos[cat.index("DA05")] < pos[cat.index("PLML")]

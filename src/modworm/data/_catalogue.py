@@ -241,6 +241,8 @@ def _build_arrays() -> dict[str, np.ndarray]:
     sensory_set = {two_digit_name(n) for n in sensory}
     muscle_set = {two_digit_name(n) for n in to_muscle}
     locations = {two_digit_name(k): v for k, v in _cect.read_nml_locations().items()}
+    # c302 (optional, `pip install --no-deps c302`) has a soma position for every neuron
+    locations.update({two_digit_name(k): v for k, v in _cect.read_c302_soma_positions().items()})
 
     cell_type = {n: "; ".join(_unique(types[n])) for n in names}
     group = {n: assign_group(cell_type[n], n in sensory_set, n in muscle_set) for n in names}
@@ -281,7 +283,8 @@ def _provenance() -> str:
         "without BWM and VC6. Neurotransmitters, receptors, cell types: WormAtlas rows of the "
         "db dump (inhibitory = GABA). Groups: first role in the WormAtlas type description; "
         "sensory if also described as sensory and in sheet 'Sensory' of "
-        "CElegansNeuronTables.xls. Positions: y of the single-cell populations of "
+        "CElegansNeuronTables.xls. Positions: y of the soma in c302's NeuroML2/*.cell.nml "
+        "when c302 is installed, else of the single-cell populations of cect's "
         "c302_C2_FW.net.nml (NaN elsewhere)."
     )
 
@@ -301,7 +304,7 @@ def catalogue() -> NeuronCatalogue:
     ModwormError
         If cect is not installed (``pip install --no-deps cect==0.3.5``).
     """
-    sources = [_cect.cect_file(s) for s in _SOURCES]
+    sources = [_cect.cect_file(s) for s in _SOURCES] + _cect.c302_cell_files()[:1]
     a = cached_arrays("catalogue", sources, _build_arrays, required=_CATALOGUE_ARRAYS)
     nt = tuple(str(x) for x in a["neurotransmitter"])
     return NeuronCatalogue(

@@ -172,3 +172,45 @@ def read_nml_locations() -> dict[str, tuple[float, float, float]]:
         if all(math.isfinite(v) for v in xyz):
             out[str(pop.get("id"))] = xyz  # type: ignore[assignment]
     return out
+
+
+def c302_dir() -> Path | None:
+    """The folder of the installed ``c302`` package, or ``None`` (never imported: its
+    ``__init__`` pulls pyNeuroML)."""
+    try:
+        spec = importlib.util.find_spec("c302")
+    except (ImportError, ValueError):
+        spec = None
+    if spec is None or not spec.submodule_search_locations:
+        return None
+    return Path(list(spec.submodule_search_locations)[0])
+
+
+def c302_cell_files() -> list[Path]:
+    """c302's per-neuron NeuroML files (``NeuroML2/<CELL>.cell.nml``); empty without c302."""
+    d = c302_dir()
+    if d is None:
+        return []
+    return sorted((d / "NeuroML2").glob("*.cell.nml"))
+
+
+def read_c302_soma_positions() -> dict[str, tuple[float, float, float]]:
+    """Soma positions ``(x, y, z)`` (µm) from c302's cell files: the proximal point of
+    each cell's first segment (the soma); y is the anterior–posterior axis."""
+    out: dict[str, tuple[float, float, float]] = {}
+    for path in c302_cell_files():
+        try:
+            root = ET.parse(path).getroot()
+        except ET.ParseError:
+            continue
+        seg = next(root.iter(f"{_NEUROML_NS}segment"), None)
+        prox = None if seg is None else seg.find(f"{_NEUROML_NS}proximal")
+        if prox is None:
+            continue
+        try:
+            xyz = tuple(float(prox.get(a, "nan")) for a in ("x", "y", "z"))
+        except ValueError:
+            continue
+        if all(math.isfinite(v) for v in xyz):
+            out[path.name.removesuffix(".cell.nml")] = xyz  # type: ignore[assignment]
+    return out
