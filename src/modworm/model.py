@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 import xarray as xr
@@ -208,8 +209,9 @@ def simulate_model(
         stimulus_grid,
         time_grid,
     )
-    from modworm.engine.loop import loop_chunk, ring_init
+    from modworm.engine.loop import loop_chunk
     from modworm.engine.simulate import STARTUP_S, STARTUP_SUBSTEPS, _prepare
+    from modworm.feedback import DelayBuffer
 
     system = model.nervous_system
     n = system.n
@@ -254,7 +256,7 @@ def simulate_model(
     bstate = bint.init(model.body)
     muscles = model.muscles
     I_j = jnp.asarray(I)
-    buf = ring_init(fb_steps[1], n)
+    buf = DelayBuffer.init(fb_steps[1] + 1, n)
     mstate = muscles.init_state()
 
     def rows(start, length):
@@ -481,7 +483,7 @@ def _body_scan(bint, bstate, y0, forces, dt_s):
         y, _ = bint.step(bstate, y, f, dt_s)
         return y, y
 
-    return __import__("jax").lax.scan(step, y0, forces)[1]
+    return jax.lax.scan(step, y0, forces)[1]
 
 
 def simulate_body(
@@ -553,8 +555,6 @@ def simulate_body(
 
 def body_forces_from_neural(model: WormModel, neural: xr.Dataset) -> np.ndarray:
     """Muscle forces (T, 48) produced by a recorded neural run (its ΔV = V − Vth)."""
-    import jax
-
     dV = (neural["V"] - neural["Vth"]).sel(neuron=list(model.nervous_system.neurons)).values
     muscles = model.muscles
 

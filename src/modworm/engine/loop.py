@@ -20,22 +20,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-__all__ = ["loop_chunk", "ring_init", "ring_push", "ring_read"]
-
-
-def ring_init(delay_steps: int, n: int) -> jax.Array:
-    """A buffer for ``delay_steps + 1`` past values (zeros = no history before t = 0)."""
-    return jnp.zeros((delay_steps + 1, n))
-
-
-def ring_push(buf: jax.Array, k, value: jax.Array) -> jax.Array:
-    """Store the value of grid step ``k``."""
-    return buf.at[jnp.mod(k, buf.shape[0])].set(value)
-
-
-def ring_read(buf: jax.Array, k, lag: int) -> jax.Array:
-    """The value stored at grid step ``k − lag`` (``lag ≤ len(buf) − 1``)."""
-    return buf[jnp.mod(k - lag, buf.shape[0])]
+__all__ = ["loop_chunk"]
 
 
 @eqx.filter_jit
@@ -58,7 +43,8 @@ def loop_chunk(
 ):
     """Advance the loop ``len(I_rows) − 1`` grid steps from grid step ``k0``.
 
-    ``carry = (neural_state, muscle_state, body_y, dV_buffer)``. ``VE_rows`` (L, n)
+    ``carry = (neural_state, muscle_state, body_y, dV_buffer)`` with ``dV_buffer`` a
+    :class:`modworm.feedback.DelayBuffer`. ``VE_rows`` (L, n)
     and ``F_rows`` (L, 48) are external voltages / body forces added at each step
     (zeros when unused); ``feedback_steps = (start_step, delay_steps)`` are Python ints
     and ``feedback_matrix`` is ``α M⁺ M`` or ``None`` (feedback off).
@@ -76,8 +62,8 @@ def loop_chunk(
         forces = forces + F_rows[i]
         V_E = VE_rows[i]
         if feedback_matrix is not None:
-            buf = ring_push(buf, k, dV)
-            past = ring_read(buf, k, delay_steps)
+            buf = buf.push(dV)  # a modworm.feedback.DelayBuffer of delay_steps + 1 slots
+            past = buf.read(delay_steps)
             V_E = V_E + jnp.where(k >= start_step, feedback_matrix @ past, 0.0)
         nstate, (V, s) = neural_integrator.step(
             system, neural_ops, nstate, I_a, I_b, Vth_a, Vth_b, V_E
