@@ -15,8 +15,9 @@ class TextProgress:
     Writes to ``stream`` (stderr by default); silent when ``enabled`` is False.
     """
 
-    def __init__(self, label: str, *, stream: TextIO | None = None, enabled: bool = True,
-                 unit: str = "s"):
+    def __init__(
+        self, label: str, *, stream: TextIO | None = None, enabled: bool = True, unit: str = "s"
+    ):
         self.label = label
         self.stream = stream or sys.stderr
         self.enabled = enabled

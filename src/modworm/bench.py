@@ -31,12 +31,16 @@ class BenchReport:
     machine: dict
 
     def text(self) -> str:
-        lines = [f"modworm bench {self.name}  ({self.machine['cpu_count']} CPUs, "
-                 f"JAX {self.machine['jax']}, {self.machine['platform']})"]
+        lines = [
+            f"modworm bench {self.name}  ({self.machine['cpu_count']} CPUs, "
+            f"JAX {self.machine['jax']}, {self.machine['platform']})"
+        ]
         for r in self.rows:
             lines.append(
-                "  " + "  ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}"
-                                 for k, v in r.items())
+                "  "
+                + "  ".join(
+                    f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}" for k, v in r.items()
+                )
             )
         return "\n".join(lines)
 
@@ -67,8 +71,9 @@ def _neural_case():
     return system, preset("gentle_posterior")
 
 
-def bench_neural(durations_s=(10.0, 60.0), *, scipy: bool = True, scipy_duration_s: float = 10.0
-                 ) -> BenchReport:
+def bench_neural(
+    durations_s=(10.0, 60.0), *, scipy: bool = True, scipy_duration_s: float = 10.0
+) -> BenchReport:
     """Nervous system alone (raw Varshney 2011, gentle posterior touch).
 
     Compile time: the first 1 s run minus the second. For each duration the faster of
@@ -95,23 +100,37 @@ def bench_neural(durations_s=(10.0, 60.0), *, scipy: bool = True, scipy_duration
             simulate_neural(system, duration_s=float(d), stimulus=stim)
             walls.append(time.perf_counter() - t0)
         wall = min(walls)
-        rows.append({"case": "modworm CN-staggered", "duration_s": float(d), "wall_s": wall,
-                     "x_real_time": float(d) / wall, "compile_s": compile_s})
+        rows.append(
+            {
+                "case": "modworm CN-staggered",
+                "duration_s": float(d),
+                "wall_s": wall,
+                "x_real_time": float(d) / wall,
+                "compile_s": compile_s,
+            }
+        )
     if scipy:
         t = time_grid(scipy_duration_s, 0.01)
         I = stimulus_grid(stim, system.neurons, t)
         V0, s0 = random_initial_state(system.n, 0)
         r = scipy_reference_neural(system, I, 0.01, V0, s0)
         ours = next((x for x in rows if x["duration_s"] == scipy_duration_s), rows[0])
-        rows.append({"case": "SciPy BDF rtol 1e-8", "duration_s": scipy_duration_s,
-                     "wall_s": r["wall_s"], "x_real_time": scipy_duration_s / r["wall_s"],
-                     "nfev": int(r["nfev"]),
-                     "modworm_speedup": ours["x_real_time"] / (scipy_duration_s / r["wall_s"])})
+        rows.append(
+            {
+                "case": "SciPy BDF rtol 1e-8",
+                "duration_s": scipy_duration_s,
+                "wall_s": r["wall_s"],
+                "x_real_time": scipy_duration_s / r["wall_s"],
+                "nfev": int(r["nfev"]),
+                "modworm_speedup": ours["x_real_time"] / (scipy_duration_s / r["wall_s"]),
+            }
+        )
     return BenchReport("neural", rows, _machine())
 
 
-def bench_loop(durations_s=(10.0,), *, scipy: bool = True, scipy_duration_s: float = 1.0
-               ) -> BenchReport:
+def bench_loop(
+    durations_s=(10.0,), *, scipy: bool = True, scipy_duration_s: float = 1.0
+) -> BenchReport:
     """Closed loop (gentle posterior touch, reference muscle-map shape, feedback on)."""
     from modworm.model import bench_loop_rows
 

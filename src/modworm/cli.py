@@ -72,9 +72,7 @@ def _nonneg_float(text: str) -> float:
 def _parse_current(text: str) -> tuple[str, float]:
     name, sep, value = text.partition("=")
     if not sep or not name.strip():
-        raise ModwormError(
-            f"--stimulus expects NAME=pA (e.g. --stimulus PLML=2000); got {text!r}."
-        )
+        raise ModwormError(f"--stimulus expects NAME=pA (e.g. --stimulus PLML=2000); got {text!r}.")
     try:
         pA = float(value)
     except ValueError:
@@ -95,24 +93,44 @@ def _split_names(values: Sequence[str] | None) -> list[str]:
 
 def _add_model_options(p: argparse.ArgumentParser, *, default_duration: float) -> None:
     g = p.add_argument_group("model and input")
-    g.add_argument("--connectome", default="varshney2011",
-                   help="varshney2011 (default), cook2019, or a connectome FILE.npz")
-    g.add_argument("--stimulus", action="append", metavar="NAME=pA",
-                   help="constant current (pA) into a neuron; repeatable")
-    g.add_argument("--stimulus-file", metavar="FILE.npz",
-                   help="sampled currents: arrays neurons (k), current (T×k, pA), dt (s)")
-    g.add_argument("--preset", metavar="NAME",
-                   help="touch preset: gentle-posterior, gentle-anterior, harsh-posterior, "
-                        "harsh-anterior")
-    g.add_argument("--ablate", action="append", metavar="NAME,NAME",
-                   help="neurons to ablate (all their connections removed); repeatable")
+    g.add_argument(
+        "--connectome",
+        default="varshney2011",
+        help="varshney2011 (default), cook2019, or a connectome FILE.npz",
+    )
+    g.add_argument(
+        "--stimulus",
+        action="append",
+        metavar="NAME=pA",
+        help="constant current (pA) into a neuron; repeatable",
+    )
+    g.add_argument(
+        "--stimulus-file",
+        metavar="FILE.npz",
+        help="sampled currents: arrays neurons (k), current (T×k, pA), dt (s)",
+    )
+    g.add_argument(
+        "--preset",
+        metavar="NAME",
+        help="touch preset: gentle-posterior, gentle-anterior, harsh-posterior, harsh-anterior",
+    )
+    g.add_argument(
+        "--ablate",
+        action="append",
+        metavar="NAME,NAME",
+        help="neurons to ablate (all their connections removed); repeatable",
+    )
     g.add_argument("--initial", metavar="FILE.npz", help="initial state: neurons, V0, s0")
-    g.add_argument("--duration", type=_positive_float, default=default_duration,
-                   help=f"simulated time in s (default {default_duration:g})")
-    g.add_argument("--dt", type=_positive_float, default=0.01,
-                   help="grid step in s (default 0.01)")
-    g.add_argument("--seed", type=int, default=0,
-                   help="seed of the random initial state (default 0)")
+    g.add_argument(
+        "--duration",
+        type=_positive_float,
+        default=default_duration,
+        help=f"simulated time in s (default {default_duration:g})",
+    )
+    g.add_argument("--dt", type=_positive_float, default=0.01, help="grid step in s (default 0.01)")
+    g.add_argument(
+        "--seed", type=int, default=0, help="seed of the random initial state (default 0)"
+    )
     g.add_argument("--quiet", action="store_true", help="no progress line")
 
 
@@ -193,8 +211,15 @@ def _cmd_simulate_neural(args) -> int:
     stim = _build_stimulus(args, system.neurons)
     V0, s0 = _initial_state(args, system)
     ds = simulate_neural(
-        system, duration_s=args.duration, dt_s=args.dt, stimulus=stim, V0=V0, s0=s0,
-        seed=args.seed, progress=_progress(args, "neural"), blowup_path=_blowup_path(out),
+        system,
+        duration_s=args.duration,
+        dt_s=args.dt,
+        stimulus=stim,
+        V0=V0,
+        s0=s0,
+        seed=args.seed,
+        progress=_progress(args, "neural"),
+        blowup_path=_blowup_path(out),
     )
     save_dataset(ds, out)
     print(f"wrote {out} ({ds.sizes['time']} time points × {ds.sizes['neuron']} neurons)")
@@ -222,8 +247,12 @@ def _cmd_plot(args) -> int:
 
     out = _check_out(args.out, (".png", ".pdf", ".svg"))
     ds = load_dataset(args.file)
-    fn = {"raster": plot.raster, "trajectory": plot.trajectory, "kymograph": plot.kymograph,
-          "muscles": plot.muscle_raster}[args.kind]
+    fn = {
+        "raster": plot.raster,
+        "trajectory": plot.trajectory,
+        "kymograph": plot.kymograph,
+        "muscles": plot.muscle_raster,
+    }[args.kind]
     fn(ds, out)
     print(f"wrote {out}")
     return 0
@@ -235,8 +264,13 @@ def _cmd_animate(args) -> int:
 
     out = _check_out(args.out, (".mp4", ".gif"))
     ds = load_dataset(args.file)
-    written = animate(ds, out, fps=args.fps, speed=args.speed,
-                      progress=_progress(args, "frames") if not args.quiet else None)
+    written = animate(
+        ds,
+        out,
+        fps=args.fps,
+        speed=args.speed,
+        progress=_progress(args, "frames") if not args.quiet else None,
+    )
     print(f"wrote {written}")
     return 0
 
@@ -250,8 +284,14 @@ def _cmd_run(args) -> int:
         _check_out(args.video, (".mp4", ".gif"))
     model, stim, init = build_model_from_cli(args, _build_system, _build_stimulus)
     ds = simulate_model(
-        model, duration_s=args.duration, dt_s=args.dt, stimulus=stim, seed=args.seed,
-        progress=_progress(args, args.preset_name), blowup_path=_blowup_path(out), **init,
+        model,
+        duration_s=args.duration,
+        dt_s=args.dt,
+        stimulus=stim,
+        seed=args.seed,
+        progress=_progress(args, args.preset_name),
+        blowup_path=_blowup_path(out),
+        **init,
     )
     ds.attrs["preset"] = args.preset_name.replace("-", "_")
     save_dataset(ds, out)
@@ -260,13 +300,16 @@ def _cmd_run(args) -> int:
     t0 = min(2.0, float(ds.time[-1]) / 2)
     v = float(mean_signed_speed(ds, t0_s=t0))
     direction = locomotion_direction(ds, t0_s=t0)
-    print(f"wrote {out}: {direction}, mean signed speed {v:+.3f} body lengths/s "
-          f"({v * 1000:+.0f} µm/s) over {t0:g}–{float(ds.time[-1]):.2f} s")
+    print(
+        f"wrote {out}: {direction}, mean signed speed {v:+.3f} body lengths/s "
+        f"({v * 1000:+.0f} µm/s) over {t0:g}–{float(ds.time[-1]):.2f} s"
+    )
     if args.video:
         from modworm.plot import animate
 
-        written = animate(ds, args.video,
-                          progress=_progress(args, "frames") if not args.quiet else None)
+        written = animate(
+            ds, args.video, progress=_progress(args, "frames") if not args.quiet else None
+        )
         print(f"wrote {written}")
     return 0
 
@@ -293,82 +336,125 @@ def _parser() -> argparse.ArgumentParser:
         prog="modworm",
         description="Modular whole-animal simulation of C. elegans (modWorm base model).",
         epilog="examples:\n  modworm run gentle-posterior --out run.nc --video run.mp4\n"
-               "  modworm simulate neural --preset gentle-posterior --out n.nc --raster n.png\n"
-               "  modworm COMMAND --help",
+        "  modworm simulate neural --preset gentle-posterior --out n.nc --raster n.png\n"
+        "  modworm COMMAND --help",
         formatter_class=fmt,
     )
     p.add_argument("--version", action="version", version=f"modworm {__version__}")
-    p.add_argument("--log-level", default="WARNING",
-                   choices=["DEBUG", "INFO", "WARNING", "ERROR"], help="logging level")
+    p.add_argument(
+        "--log-level",
+        default="WARNING",
+        choices=["DEBUG", "INFO", "WARNING", "ERROR"],
+        help="logging level",
+    )
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
 
-    sim = sub.add_parser("simulate", help="simulate a system", epilog=EXAMPLES["simulate"],
-                         formatter_class=fmt)
+    sim = sub.add_parser(
+        "simulate", help="simulate a system", epilog=EXAMPLES["simulate"], formatter_class=fmt
+    )
     simsub = sim.add_subparsers(dest="system", metavar="SYSTEM")
     simsub.required = True
-    neu = simsub.add_parser("neural", help="the nervous system alone (MODEL.md §2)",
-                            epilog=EXAMPLES["simulate"], formatter_class=fmt)
+    neu = simsub.add_parser(
+        "neural",
+        help="the nervous system alone (MODEL.md §2)",
+        epilog=EXAMPLES["simulate"],
+        formatter_class=fmt,
+    )
     _add_model_options(neu, default_duration=5.0)
     neu.add_argument("--out", required=True, metavar="FILE.nc", help="result file (NetCDF)")
     neu.add_argument("--raster", metavar="FILE.png", help="also write a ΔV raster plot")
     neu.set_defaults(func=_cmd_simulate_neural)
 
-    con = sub.add_parser("connectome", help="connectome data", epilog=EXAMPLES["connectome"],
-                         formatter_class=fmt)
+    con = sub.add_parser(
+        "connectome", help="connectome data", epilog=EXAMPLES["connectome"], formatter_class=fmt
+    )
     consub = con.add_subparsers(dest="action", metavar="ACTION")
     consub.required = True
-    exp = consub.add_parser("export", help="write a connectome to .npz (neurons, gap, syn, "
-                            "inhibitory)", epilog=EXAMPLES["connectome"], formatter_class=fmt)
+    exp = consub.add_parser(
+        "export",
+        help="write a connectome to .npz (neurons, gap, syn, inhibitory)",
+        epilog=EXAMPLES["connectome"],
+        formatter_class=fmt,
+    )
     exp.add_argument("name", help="varshney2011 or cook2019")
     exp.add_argument("--out", required=True, metavar="FILE.npz")
     exp.set_defaults(func=_cmd_connectome_export)
 
-    pl = sub.add_parser("plot", help="pictures of a result file", epilog=EXAMPLES["plot"],
-                        formatter_class=fmt)
+    pl = sub.add_parser(
+        "plot", help="pictures of a result file", epilog=EXAMPLES["plot"], formatter_class=fmt
+    )
     pl.add_argument("kind", choices=["raster", "trajectory", "kymograph", "muscles"])
     pl.add_argument("file", metavar="FILE.nc")
     pl.add_argument("--out", required=True, metavar="FILE.png")
     pl.set_defaults(func=_cmd_plot)
 
-    an = sub.add_parser("animate", help="video of the crawling worm", epilog=EXAMPLES["animate"],
-                        formatter_class=fmt)
+    an = sub.add_parser(
+        "animate",
+        help="video of the crawling worm",
+        epilog=EXAMPLES["animate"],
+        formatter_class=fmt,
+    )
     an.add_argument("file", metavar="FILE.nc")
-    an.add_argument("--out", required=True, metavar="FILE.mp4",
-                    help=".mp4 (H.264) or .gif")
+    an.add_argument("--out", required=True, metavar="FILE.mp4", help=".mp4 (H.264) or .gif")
     an.add_argument("--fps", type=_positive_float, default=25.0, help="frames per second")
-    an.add_argument("--speed", type=_positive_float, default=1.0,
-                    help="playback speed (2 = twice real time)")
+    an.add_argument(
+        "--speed", type=_positive_float, default=1.0, help="playback speed (2 = twice real time)"
+    )
     an.add_argument("--quiet", action="store_true")
     an.set_defaults(func=_cmd_animate)
 
-    run = sub.add_parser("run", help="closed-loop locomotion after a touch preset",
-                         epilog=EXAMPLES["run"], formatter_class=fmt)
-    run.add_argument("preset_name", metavar="PRESET",
-                     choices=["gentle-posterior", "gentle-anterior", "harsh-posterior",
-                              "harsh-anterior"],
-                     help="gentle-posterior (forward), gentle-anterior (backward), "
-                          "harsh-posterior, harsh-anterior")
+    run = sub.add_parser(
+        "run",
+        help="closed-loop locomotion after a touch preset",
+        epilog=EXAMPLES["run"],
+        formatter_class=fmt,
+    )
+    run.add_argument(
+        "preset_name",
+        metavar="PRESET",
+        choices=["gentle-posterior", "gentle-anterior", "harsh-posterior", "harsh-anterior"],
+        help="gentle-posterior (forward), gentle-anterior (backward), "
+        "harsh-posterior, harsh-anterior",
+    )
     _add_model_options(run, default_duration=14.0)
     g = run.add_argument_group("muscles, body, environment, feedback")
     g.add_argument("--muscle-map", metavar="FILE.npz", help="neurons, muscles, map (96 × n)")
     g.add_argument("--environment", choices=["agar", "water"], default="agar")
-    g.add_argument("--viscosity", type=_positive_float, help="fluid viscosity (overrides "
-                   "the environment's)")
-    g.add_argument("--feedback-delay", type=_nonneg_float, default=0.6, metavar="S",
-                   help="proprioceptive delay in s (default 0.6)")
-    g.add_argument("--feedback-start", type=_nonneg_float, default=1.18, metavar="S",
-                   help="time feedback starts, s (default 1.18)")
+    g.add_argument(
+        "--viscosity", type=_positive_float, help="fluid viscosity (overrides the environment's)"
+    )
+    g.add_argument(
+        "--feedback-delay",
+        type=_nonneg_float,
+        default=0.6,
+        metavar="S",
+        help="proprioceptive delay in s (default 0.6)",
+    )
+    g.add_argument(
+        "--feedback-start",
+        type=_nonneg_float,
+        default=1.18,
+        metavar="S",
+        help="time feedback starts, s (default 1.18)",
+    )
     g.add_argument("--feedback-gain", type=float, default=1.0, metavar="ALPHA")
     g.add_argument("--no-feedback", action="store_true", help="switch proprioception off")
-    g.add_argument("--body-initial", metavar="FILE.npz",
-                   help="initial body: body0 = x1, y1, 24 angles, their 26 velocities")
+    g.add_argument(
+        "--body-initial",
+        metavar="FILE.npz",
+        help="initial body: body0 = x1, y1, 24 angles, their 26 velocities",
+    )
     run.add_argument("--out", required=True, metavar="FILE.nc")
     run.add_argument("--video", metavar="FILE.mp4", help="also render an animation")
     run.set_defaults(func=_cmd_run)
 
-    b = sub.add_parser("bench", help="speed benchmarks (ratios against SciPy in the same run)",
-                       epilog=EXAMPLES["bench"], formatter_class=fmt)
+    b = sub.add_parser(
+        "bench",
+        help="speed benchmarks (ratios against SciPy in the same run)",
+        epilog=EXAMPLES["bench"],
+        formatter_class=fmt,
+    )
     b.add_argument("which", choices=["neural", "loop"])
     b.add_argument("--durations", metavar="S,S", help="simulated durations (s), comma-separated")
     b.add_argument("--no-scipy", action="store_true", help="skip the SciPy reference solve")

@@ -351,9 +351,15 @@ def simulate_model(
         wall_s=wall,
     )
     if failure is not None:
-        report_blowup(ds, time_s=time_s, where=where, blowup_path=blowup_path, throw=throw,
-                      hint="Check the stimulus, forces and body parameters (e.g. viscosity, "
-                           "segment lengths), or use a smaller dt.")
+        report_blowup(
+            ds,
+            time_s=time_s,
+            where=where,
+            blowup_path=blowup_path,
+            throw=throw,
+            hint="Check the stimulus, forces and body parameters (e.g. viscosity, "
+            "segment lengths), or use a smaller dt.",
+        )
     return ds
 
 
@@ -686,17 +692,26 @@ def inverse_integration(
 
     t = time_grid(duration_s, dt_s)
     kw = {} if amplitude is None else {"amplitude": amplitude}
-    E = np.asarray(travelling_wave_forces(t, direction=direction, period_s=period_s,
-                                          wavelength_body=wavelength_body,
-                                          turn_bias=turn_bias, **kw))
+    E = np.asarray(
+        travelling_wave_forces(
+            t,
+            direction=direction,
+            period_s=period_s,
+            wavelength_body=wavelength_body,
+            turn_bias=turn_bias,
+            **kw,
+        )
+    )
     if on == "body":
         return simulate_body(model.body, E, dt_s=dt_s, body0=simulate_kwargs.get("body0"))
     if on != "nervous_system":
         raise ModwormError(f"on must be 'nervous_system' or 'body'; got {on!r}.")
     inputs = np.asarray(model.muscles.inputs_from_forces(jnp.asarray(E)))
     V_E = np.asarray(forces_to_voltage(model.muscle_map, inputs))
-    ds = simulate_model(model, duration_s=duration_s, dt_s=dt_s, external_voltage_mV=V_E,
-                        **simulate_kwargs)
-    ds.attrs["inverse_integration"] = (f"{direction} wave, period {period_s} s, wavelength "
-                                       f"{wavelength_body} body lengths")
+    ds = simulate_model(
+        model, duration_s=duration_s, dt_s=dt_s, external_voltage_mV=V_E, **simulate_kwargs
+    )
+    ds.attrs["inverse_integration"] = (
+        f"{direction} wave, period {period_s} s, wavelength {wavelength_body} body lengths"
+    )
     return ds

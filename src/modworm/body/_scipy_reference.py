@@ -18,9 +18,10 @@ import numpy as np
 
 from modworm._errors import ModwormError, SimulationBlowUpError
 from modworm._jax import ensure_x64
-from modworm.body._dynamics import N_FORCES, STATE_SIZE, rhs_from_operators
+from modworm.body._dynamics import STATE_SIZE, rhs_from_operators
 from modworm.body._operators import rod_operators
 from modworm.body._params import Body
+from modworm.body._solve import _check_state_and_forces
 
 __all__ = ["ScipyBodySolution", "scipy_solve_body"]
 
@@ -95,18 +96,7 @@ def scipy_solve_body(
         )
     if not (np.isfinite(dt_s) and dt_s > 0):
         raise ModwormError(f"`scipy_solve_body(dt_s=...)` must be > 0; got {dt_s!r}.")
-    y = np.asarray(y0, dtype=np.float64)
-    if y.shape != (STATE_SIZE,):
-        raise ModwormError(
-            f"`scipy_solve_body(y0=...)` must have shape ({STATE_SIZE},); got {y.shape}. "
-            "Use modworm.body.initial_state() or state_from_body0()."
-        )
-    forces = np.asarray(forces_on_grid, dtype=np.float64)
-    if forces.ndim != 2 or forces.shape[1] != N_FORCES:
-        raise ModwormError(
-            f"`scipy_solve_body(forces_on_grid=...)` must have shape (n_steps, {N_FORCES}) "
-            f"(dorsal 24 then ventral 24); got {forces.shape}."
-        )
+    y, forces = _check_state_and_forces("scipy_solve_body", y0, forces_on_grid)
     from scipy.integrate import solve_ivp
 
     ops = rod_operators(body)

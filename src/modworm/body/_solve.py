@@ -53,6 +53,26 @@ def _check_integrator(integrator) -> AbstractBodyIntegrator:
     return integrator
 
 
+def _check_state_and_forces(owner: str, y0, forces_on_grid) -> tuple[np.ndarray, np.ndarray]:
+    """``y0`` (``(STATE_SIZE,)``) and ``forces_on_grid`` (``(n_steps, N_FORCES)``) as float64.
+
+    ``owner`` is the public function named in the messages.
+    """
+    y = np.asarray(y0, dtype=np.float64)
+    if y.shape != (STATE_SIZE,):
+        raise ModwormError(
+            f"`{owner}(y0=...)` must have shape ({STATE_SIZE},); got {y.shape}. "
+            "Use modworm.body.initial_state() or state_from_body0()."
+        )
+    forces = np.asarray(forces_on_grid, dtype=np.float64)
+    if forces.ndim != 2 or forces.shape[1] != N_FORCES:
+        raise ModwormError(
+            f"`{owner}(forces_on_grid=...)` must have shape (n_steps, {N_FORCES}) "
+            f"(dorsal 24 then ventral 24); got {forces.shape}."
+        )
+    return y, forces
+
+
 def _check_dt(dt_s) -> None:
     if isinstance(dt_s, jax.core.Tracer):
         return
@@ -232,18 +252,7 @@ def solve_body(
     ensure_x64()
     integ = _check_integrator(integrator)
     _check_dt(dt_s)
-    y0 = np.asarray(y0, dtype=np.float64)
-    if y0.shape != (STATE_SIZE,):
-        raise ModwormError(
-            f"`solve_body(y0=...)` must have shape ({STATE_SIZE},); got {y0.shape}. "
-            "Use modworm.body.initial_state() or state_from_body0()."
-        )
-    forces = np.asarray(forces_on_grid, dtype=np.float64)
-    if forces.ndim != 2 or forces.shape[1] != N_FORCES:
-        raise ModwormError(
-            f"`solve_body(forces_on_grid=...)` must have shape (n_steps, {N_FORCES}) "
-            f"(dorsal 24 then ventral 24); got {forces.shape}."
-        )
+    y0, forces = _check_state_and_forces("solve_body", y0, forces_on_grid)
     if validate_forces:
         check_forces(body, forces)
     state = integ.init(body)

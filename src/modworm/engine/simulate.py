@@ -233,6 +233,12 @@ def simulate_neural(
         status=status,
     )
     if failure is not None:
-        report_blowup(ds, time_s=time_s, where=where, blowup_path=blowup_path, throw=throw,
-                      hint="Check the stimulus amplitudes and parameters, or use a smaller dt.")
+        report_blowup(
+            ds,
+            time_s=time_s,
+            where=where,
+            blowup_path=blowup_path,
+            throw=throw,
+            hint="Check the stimulus amplitudes and parameters, or use a smaller dt.",
+        )
     return ds

@@ -215,3 +215,42 @@ def length_scale(units: str, caller: str) -> tuple[str, float]:
     if units not in LENGTH_UNITS:
         raise ModwormError(f"{caller}: units must be one of {sorted(LENGTH_UNITS)}; got {units!r}.")
     return LENGTH_UNITS[units]
+
+
+def start_figure(
+    ds: object,
+    out_path: str | os.PathLike[str],
+    figsize: tuple[float, float],
+    dpi: float,
+    caller: str,
+) -> tuple[xr.Dataset, Path, str]:
+    """The checks every still-picture function starts with: Dataset, output path, size.
+
+    Returns the checked Dataset, the output path and its Matplotlib format.
+    """
+    ds = check_dataset(ds, caller)
+    path, fmt = figure_path(out_path, caller)
+    check_figure_args(figsize, dpi, caller)
+    return ds, path, fmt
+
+
+def windowed_times(
+    ds: xr.Dataset, t_min_s: float | None, t_max_s: float | None, caller: str
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(t, it, tw)``: the checked times (s), the window's indices and its times."""
+    t = times_s(ds, caller)
+    it = time_window(t, t_min_s, t_max_s, caller)
+    return t, it, t[it]
+
+
+def show_image(ax, data: np.ndarray, tw: np.ndarray, cmap: str, vmin: float, vmax: float):
+    """``imshow`` of a rows × time array (NaN masked), sample i centred on ``tw[i]``."""
+    return ax.imshow(
+        np.ma.masked_invalid(data),
+        aspect="auto",
+        cmap=cmap,
+        vmin=vmin,
+        vmax=vmax,
+        extent=pixel_extent(tw, data.shape[0]),
+        interpolation="nearest",
+    )

@@ -11,17 +11,14 @@ import xarray as xr
 from modworm._errors import ModwormError
 from modworm.plot._common import (
     DIVERGING_CMAP,
-    check_dataset,
-    check_figure_args,
     default_title,
-    figure_path,
     new_figure,
-    pixel_extent,
     require,
     robust_limit,
     save_figure,
-    time_window,
-    times_s,
+    show_image,
+    start_figure,
+    windowed_times,
 )
 
 __all__ = ["kymograph", "joint_curvature"]
@@ -98,9 +95,7 @@ def kymograph(
         If ``phi`` is missing or an option is out of range.
     """
     caller = "modworm.plot.kymograph"
-    ds = check_dataset(ds, caller)
-    path, fmt = figure_path(out_path, caller)
-    check_figure_args(figsize, dpi, caller)
+    ds, path, fmt = start_figure(ds, out_path, figsize, dpi, caller)
     if not (np.isfinite(smooth_s) and smooth_s >= 0):
         raise ModwormError(f"{caller}: smooth_s must be >= 0 (s); got {smooth_s!r}.")
     if clip_rad is not None and not (np.isfinite(clip_rad) and clip_rad > 0):
@@ -114,15 +109,13 @@ def kymograph(
     )
     if phi.shape[1] < 2:
         raise ModwormError(f"{caller}: need at least 2 segments; got {phi.shape[1]}.")
-    t = times_s(ds, caller)
+    t, it, tw = windowed_times(ds, t_min_s, t_max_s, caller)
     kappa = joint_curvature(phi)
     if smooth_s > 0 and t.size > 1:
         from scipy.ndimage import gaussian_filter1d
 
         sigma = smooth_s / float(np.median(np.diff(t)))
         kappa = gaussian_filter1d(kappa, sigma, axis=0, mode="nearest")
-    it = time_window(t, t_min_s, t_max_s, caller)
-    tw = t[it]
     kw = kappa[it].T  # joints × time, head first
     lim = (
         float(clip_rad)
@@ -133,15 +126,7 @@ def kymograph(
     fig, _ = new_figure(figsize, dpi)
     ax = fig.add_subplot()
     n_j = kw.shape[0]
-    im = ax.imshow(
-        np.ma.masked_invalid(kw),
-        aspect="auto",
-        cmap=DIVERGING_CMAP,
-        vmin=-lim,
-        vmax=lim,
-        extent=pixel_extent(tw, n_j),
-        interpolation="nearest",
-    )
+    im = show_image(ax, kw, tw, DIVERGING_CMAP, -lim, lim)
     cbar = fig.colorbar(im, ax=ax, extend="both", pad=0.01)
     cbar.set_label(r"curvature $\varphi_{k+1} - \varphi_k$ (rad)")
     ticks = sorted({0, n_j // 4, n_j // 2, (3 * n_j) // 4, n_j - 1})

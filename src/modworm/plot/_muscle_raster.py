@@ -11,16 +11,13 @@ import xarray as xr
 from modworm._errors import ModwormError
 from modworm.plot._common import (
     SEQUENTIAL_CMAP,
-    check_dataset,
-    check_figure_args,
     default_title,
-    figure_path,
     new_figure,
-    pixel_extent,
     require,
     save_figure,
-    time_window,
-    times_s,
+    show_image,
+    start_figure,
+    windowed_times,
 )
 
 __all__ = ["muscle_raster"]
@@ -73,9 +70,7 @@ def muscle_raster(
         If ``muscle_force`` is missing or dorsal/ventral cannot be told apart.
     """
     caller = "modworm.plot.muscle_raster"
-    ds = check_dataset(ds, caller)
-    path, fmt = figure_path(out_path, caller)
-    check_figure_args(figsize, dpi, caller)
+    ds, path, fmt = start_figure(ds, out_path, figsize, dpi, caller)
     if force_max is not None and not (np.isfinite(force_max) and force_max > 0):
         raise ModwormError(f"{caller}: force_max must be a number > 0; got {force_max!r}.")
     (force,) = require(
@@ -85,9 +80,7 @@ def muscle_raster(
         caller,
         "Pass the Dataset of a closed-loop run (it holds the muscle forces).",
     )
-    t = times_s(ds, caller)
-    it = time_window(t, t_min_s, t_max_s, caller)
-    tw = t[it]
+    _, it, tw = windowed_times(ds, t_min_s, t_max_s, caller)
     dorsal, ventral = _sides(ds, force.shape[1], caller)
     fw = force[it]
     if force_max is None:
@@ -101,15 +94,7 @@ def muscle_raster(
     axes = fig.subplots(2, 1, sharex=True)
     for ax, cols, side in ((axes[0], dorsal, "dorsal"), (axes[1], ventral, "ventral")):
         data = fw[:, cols].T
-        im = ax.imshow(
-            np.ma.masked_invalid(data),
-            aspect="auto",
-            cmap=SEQUENTIAL_CMAP,
-            vmin=0.0,
-            vmax=vmax,
-            extent=pixel_extent(tw, len(cols)),
-            interpolation="nearest",
-        )
+        im = show_image(ax, data, tw, SEQUENTIAL_CMAP, 0.0, vmax)
         n = len(cols)
         ticks = sorted({0, n // 2, n - 1})
         ax.set_yticks(ticks, [f"{k + 1}" for k in ticks])

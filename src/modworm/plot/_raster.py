@@ -13,15 +13,13 @@ from matplotlib.transforms import blended_transform_factory
 from modworm._errors import ModwormError, UnknownNameError, closest_names
 from modworm.plot._common import (
     DIVERGING_CMAP,
-    check_dataset,
-    check_figure_args,
     default_title,
-    figure_path,
     new_figure,
-    pixel_extent,
     require,
     robust_limit,
     save_figure,
+    show_image,
+    start_figure,
     time_window,
     times_s,
 )
@@ -96,9 +94,7 @@ def raster(
         window is empty, or an option is out of range.
     """
     caller = "modworm.plot.raster"
-    ds = check_dataset(ds, caller)
-    path, fmt = figure_path(out_path, caller)
-    check_figure_args(figsize, dpi, caller)
+    ds, path, fmt = start_figure(ds, out_path, figsize, dpi, caller)
     if clip_mV is not None and not (np.isfinite(clip_mV) and clip_mV > 0):
         raise ModwormError(f"{caller}: clip_mV must be a number > 0 (mV); got {clip_mV!r}.")
     if not 0 < percentile <= 100:
@@ -130,15 +126,7 @@ def raster(
 
     fig, _ = new_figure(figsize, dpi)
     ax = fig.add_subplot()
-    im = ax.imshow(
-        np.ma.masked_invalid(dv),
-        aspect="auto",
-        cmap=DIVERGING_CMAP,
-        vmin=-lim,
-        vmax=lim,
-        extent=pixel_extent(tw, len(rows)),
-        interpolation="nearest",
-    )
+    im = show_image(ax, dv, tw, DIVERGING_CMAP, -lim, lim)
     finite = dv[np.isfinite(dv)]
     over = finite.size and finite.max() > lim
     under = finite.size and finite.min() < -lim

@@ -13,16 +13,13 @@ from matplotlib.collections import LineCollection
 
 from modworm._errors import ModwormError
 from modworm.plot._common import (
-    check_dataset,
-    check_figure_args,
     default_title,
-    figure_path,
     length_scale,
     new_figure,
     require,
     save_figure,
-    time_window,
-    times_s,
+    start_figure,
+    windowed_times,
 )
 
 __all__ = ["trajectory", "body_points", "centre_of_mass"]
@@ -122,16 +119,12 @@ def trajectory(
         If the body coordinates are missing or an option is out of range.
     """
     caller = "modworm.plot.trajectory"
-    ds = check_dataset(ds, caller)
-    path, fmt = figure_path(out_path, caller)
-    check_figure_args(figsize, dpi, caller)
+    ds, path, fmt = start_figure(ds, out_path, figsize, dpi, caller)
     label, per_unit = length_scale(units, caller)
     if not (isinstance(n_postures, (int, np.integer)) and n_postures >= 0):
         raise ModwormError(f"{caller}: n_postures must be an integer >= 0; got {n_postures!r}.")
     com, lx, ly = body_points(ds, caller)
-    t = times_s(ds, caller)
-    it = time_window(t, t_min_s, t_max_s, caller)
-    tw = t[it]
+    _, it, tw = windowed_times(ds, t_min_s, t_max_s, caller)
     ok = np.all(np.isfinite(com[it]), axis=1)
     if not np.any(ok):
         raise ModwormError(f"{caller}: the body coordinates are non-finite in the whole window.")
