@@ -202,7 +202,7 @@ def simulate_model(
     ensure_x64()
     from modworm.body import initial_state
     from modworm.engine import CrankNicolsonStaggered
-    from modworm.engine._chunks import first_nonfinite, report_blowup, run_in_chunks
+    from modworm.engine._chunks import report_blowup, run_with_startup
     from modworm.engine._grid import (
         check_finite_array,
         initial_neural_state,
@@ -264,75 +264,53 @@ def simulate_model(
         idx = np.minimum(np.arange(start, start + length + 1), T - 1)
         return jnp.asarray(I[idx]), jnp.asarray(VE[idx[:-1]]), jnp.asarray(F[idx[:-1]])
 
-    def chunk(integ, integ_ops, carry, start, length):
-        I_rows, VE_rows, F_rows = rows(start, length)
-        return loop_chunk(
-            integ,
-            bint,
-            system,
-            integ_ops,
-            muscles,
-            bstate,
-            fb_matrix,
-            fb_steps,
-            dt_s,
-            carry,
-            I_rows,
-            VE_rows,
-            F_rows,
-            jnp.asarray(start),
-            include_body,
-        )
+    def chunk_with(integ, integ_ops):
+        def chunk(carry, start, length):
+            I_rows, VE_rows, F_rows = rows(start, length)
+            return loop_chunk(
+                integ,
+                bint,
+                system,
+                integ_ops,
+                muscles,
+                bstate,
+                fb_matrix,
+                fb_steps,
+                dt_s,
+                carry,
+                I_rows,
+                VE_rows,
+                F_rows,
+                jnp.asarray(start),
+                include_body,
+            )
 
-    pieces: dict[str, list[np.ndarray]] = {}
-    failure = None
-    done = 0
+        return chunk
+
     n_startup = min(int(round(STARTUP_S / dt_s)), T - 1)
+    fops = _prepare(fine, system, dt_s) if n_startup > 0 else None
     V_j, s_j, y_j = jnp.asarray(V0), jnp.asarray(s0), jnp.asarray(y0)
+
+    def to_main(carry, out):
+        if carry is None:
+            return (nint.init(system, ops, V_j, s_j, I_j[0]), mstate, y_j, buf)
+        # re-stagger the neural state for the main integrator's step; keep the rest
+        neural = nint.init(system, ops, carry[0][0], jnp.asarray(out["s"][-1]), I_j[n_startup])
+        return (neural, *carry[1:])
+
     t_start = time.perf_counter()
-    if n_startup > 0:
-        fops = _prepare(fine, system, dt_s)
-        carry = (fine.init(system, fops, V_j, s_j, I_j[0]), mstate, y_j, buf)
-        carry, out = chunk(fine, fops, carry, 0, n_startup)
-        out = {k: np.asarray(v) for k, v in out.items()}
-        bad = first_nonfinite(out)
-        if bad is not None:
-            failure = bad
-            out = {k: v[: bad[0]] for k, v in out.items()}
-        else:
-            done = n_startup
-            V_j = carry[0][0]
-            s_j = jnp.asarray(out["s"][-1])
-            mstate, y_j, buf = carry[1], carry[2], carry[3]
-            if progress is not None:
-                progress(done * dt_s, (T - 1) * dt_s)
-        for k, v in out.items():
-            pieces.setdefault(k, []).append(v)
-    if failure is None and done < T - 1:
-        carry = (nint.init(system, ops, V_j, s_j, I_j[done]), mstate, y_j, buf)
-        chunk_len = max(1, int(round(chunk_s / dt_s)))
-        start0 = done
-
-        def chunk_fn(c, start):
-            return chunk(nint, ops, c, start, chunk_len)
-
-        _, out, fail = run_in_chunks(
-            chunk_fn,
-            carry,
-            T - 1 - done,
-            chunk_len,
-            lambda st, ln: start0 + st,
-            dt_s=dt_s,
-            progress=progress,
-            t_offset_steps=done,
-            total_steps=T - 1,
-        )
-        for k, v in out.items():
-            pieces.setdefault(k, []).append(v)
-        if fail is not None:
-            failure = (done + fail[0], fail[1])
+    arrays, failure = run_with_startup(
+        chunk_with(fine, fops),
+        chunk_with(nint, ops),
+        lambda: (fine.init(system, fops, V_j, s_j, I_j[0]), mstate, y_j, buf),
+        to_main,
+        n_steps=T - 1,
+        n_startup=n_startup,
+        chunk_len=max(1, int(round(chunk_s / dt_s))),
+        dt_s=dt_s,
+        progress=progress,
+    )
     wall = time.perf_counter() - t_start
-    arrays = {k: np.concatenate(v, axis=0) for k, v in pieces.items()}
     ds, where, time_s = _loop_dataset(
         model,
         t,

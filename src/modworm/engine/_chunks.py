@@ -7,7 +7,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["run_in_chunks", "first_nonfinite", "report_blowup"]
+__all__ = ["run_in_chunks", "run_with_startup", "first_nonfinite", "report_blowup"]
 
 ProgressFn = Callable[[float, float], None]
 
@@ -95,3 +95,62 @@ def report_blowup(ds, *, time_s: float, where: str, blowup_path, throw: bool, hi
     if throw:
         raise SimulationBlowUpError(msg, time_s=time_s, where=where, partial=ds, saved_to=saved)
     logging.getLogger("modworm").warning(msg)
+
+
+def run_with_startup(
+    fine_chunk: Callable,
+    main_chunk: Callable,
+    fine_init: Callable,
+    to_main: Callable,
+    *,
+    n_steps: int,
+    n_startup: int,
+    chunk_len: int,
+    dt_s: float,
+    progress: ProgressFn | None = None,
+):
+    """The two phases of a run: a start-up phase with a finer integrator, then chunks.
+
+    ``fine_chunk(carry, start, length)`` and ``main_chunk(carry, start, length)`` advance
+    ``length`` grid steps from grid step ``start`` and return ``(carry, outputs)``.
+    ``fine_init()`` builds the start-up carry; ``to_main(carry, outputs)`` turns the
+    start-up's final carry and outputs (both ``None`` when there is no start-up phase)
+    into the carry of the main phase.
+
+    Returns
+    -------
+    outputs (dict of arrays, one row per completed grid step), failure or None
+    """
+    pieces: dict[str, list[np.ndarray]] = {}
+    done = 0
+    carry, out = None, None
+    if n_startup > 0:
+        carry, out = fine_chunk(fine_init(), 0, n_startup)
+        out = {k: np.asarray(v) for k, v in out.items()}
+        bad = first_nonfinite(out)
+        if bad is not None:
+            return {k: v[: bad[0]] for k, v in out.items()}, bad
+        done = n_startup
+        if progress is not None:
+            progress(done * dt_s, n_steps * dt_s)
+        for k, v in out.items():
+            pieces.setdefault(k, []).append(v)
+    failure = None
+    if done < n_steps:
+        start0 = done
+        _, out_main, fail = run_in_chunks(
+            lambda c, start: main_chunk(c, start, chunk_len),
+            to_main(carry, out),
+            n_steps - done,
+            chunk_len,
+            lambda st, _length: start0 + st,
+            dt_s=dt_s,
+            progress=progress,
+            t_offset_steps=done,
+            total_steps=n_steps,
+        )
+        for k, v in out_main.items():
+            pieces.setdefault(k, []).append(v)
+        if fail is not None:
+            failure = (done + fail[0], fail[1])
+    return {k: np.concatenate(v, axis=0) for k, v in pieces.items()}, failure

@@ -14,7 +14,7 @@ import xarray as xr
 
 from modworm._errors import ModwormError
 from modworm._jax import ensure_x64
-from modworm.engine._chunks import report_blowup, run_in_chunks
+from modworm.engine._chunks import report_blowup, run_with_startup
 from modworm.engine._grid import check_finite_array, initial_neural_state, stimulus_grid, time_grid
 from modworm.engine.neural_integrator import CrankNicolsonStaggered
 from modworm.engine.result import neural_dataset
@@ -142,62 +142,37 @@ def simulate_neural(
     )
     ops = _prepare(integrator, system, dt_s)
     V_E = jnp.zeros(n)
-    outputs: dict[str, list[np.ndarray]] = {"V": [V0[None]], "s": [s0[None]]}
     Vth0 = np.asarray(integrator.resting_potential(ops, I_j[0]))
-    outputs["Vth"] = [Vth0[None]]
-    done = 0
-    failure = None
-    carry_V, carry_s = jnp.asarray(V0), jnp.asarray(s0)
 
     def rows(start: int, length: int):
         idx = np.minimum(np.arange(start, start + length + 1), T - 1)
         return jnp.asarray(I[idx])  # host-side slicing, one transfer per chunk
 
-    if n_startup > 0:
-        fops = _prepare(fine, system, dt_s)
-        carry = fine.init(system, fops, carry_V, carry_s, I_j[0])
-        carry, out = _neural_chunk(fine, system, fops, carry, rows(0, n_startup), V_E)
-        out = {k: np.asarray(v) for k, v in out.items()}
-        from modworm.engine._chunks import first_nonfinite
-
-        bad = first_nonfinite(out)
-        if bad is not None:
-            failure = bad
-            for k, v in out.items():
-                outputs[k].append(v[: bad[0]])
-        else:
-            for k, v in out.items():
-                outputs[k].append(v)
-            done = n_startup
-            carry_V = carry[0]
-            carry_s = jnp.asarray(out["s"][-1])
-            if progress is not None:
-                progress(done * dt_s, (T - 1) * dt_s)
-
-    if failure is None and done < T - 1:
-        carry = integrator.init(system, ops, carry_V, carry_s, I_j[done])
-        chunk_len = max(1, int(round(chunk_s / dt_s)))
-
-        def chunk_fn(c, I_rows):
-            return _neural_chunk(integrator, system, ops, c, I_rows, V_E)
-
-        _, out, fail = run_in_chunks(
-            chunk_fn,
-            carry,
-            T - 1 - done,
-            chunk_len,
-            lambda start, length: rows(done + start, length),
-            dt_s=dt_s,
-            progress=progress,
-            t_offset_steps=done,
-            total_steps=T - 1,
+    def chunk_with(integ, integ_ops):
+        return lambda c, start, length: _neural_chunk(
+            integ, system, integ_ops, c, rows(start, length), V_E
         )
-        for k, v in out.items():
-            outputs[k].append(v)
-        if fail is not None:
-            failure = (done + fail[0], fail[1])
 
-    arrays = {k: np.concatenate(v, axis=0) for k, v in outputs.items()}
+    fops = _prepare(fine, system, dt_s) if n_startup > 0 else None
+
+    def to_main(carry, out):
+        V = carry[0] if carry is not None else jnp.asarray(V0)
+        s = jnp.asarray(out["s"][-1]) if out is not None else jnp.asarray(s0)
+        return integrator.init(system, ops, V, s, I_j[n_startup])
+
+    steps, failure = run_with_startup(
+        chunk_with(fine, fops),
+        chunk_with(integrator, ops),
+        lambda: fine.init(system, fops, jnp.asarray(V0), jnp.asarray(s0), I_j[0]),
+        to_main,
+        n_steps=T - 1,
+        n_startup=n_startup,
+        chunk_len=max(1, int(round(chunk_s / dt_s))),
+        dt_s=dt_s,
+        progress=progress,
+    )
+    first = {"V": V0[None], "s": s0[None], "Vth": Vth0[None]}
+    arrays = {k: np.concatenate([first[k], steps[k]], axis=0) for k in first}
     T_done = arrays["V"].shape[0]
     config = {
         "kind": "neural",
