@@ -17,10 +17,14 @@ EXAMPLES = """examples:
   modworm variations compare lgc55 static-synapses --trials 3 --duration 8 \\
       --basis eigenworms_48x7.npy --reference-coefficients fwd.json,bwd.json --out t1/
 
+  modworm variations compare --basis eigenworms_48x7.npy --reference-wave 0.65 \
+      --optimized fit-store/ --out t1/
+
 compare runs, per variation and for the base model, the ensembles pulse-forward
 (posterior touch) and pulse-backward (anterior touch): N trials with ±10 % on the
 stimulus (and on every weight for the updated connectome), and writes DIR/table.csv
-(variation, posterior_direction, anterior_direction, fwd_error, bwd_error, ...) and
+(variation, posterior_direction, anterior_direction, fwd_error, bwd_error, ... with
+95 % CIs), DIR/trials.csv (every trial), DIR/table.md (beside the paper's Table 1) and
 DIR/table.png."""
 
 
@@ -49,8 +53,18 @@ def add_variations_parser(sub, fmt) -> None:
     c.add_argument("--noise", type=float, default=0.10, metavar="R", help="relative noise "
                    "per trial (default 0.10)")  # fmt: skip
     c.add_argument("--basis", metavar="FILE[:VAR]", help="48 × K eigenworm basis (.npy, .mat)")
-    c.add_argument("--reference-coefficients", metavar="FWD[,BWD]", help="reference "
-                   "coefficients for forward and backward locomotion (one file: both)")  # fmt: skip
+    ref = c.add_mutually_exclusive_group()
+    ref.add_argument("--reference-coefficients", metavar="FWD[,BWD]", help="reference "
+                     "coefficients for forward and backward locomotion (one file: "
+                     "both)")  # fmt: skip
+    ref.add_argument("--reference-wave", type=_positive_float, metavar="LAMBDA", help="use "
+                     "the coefficients of an ideal travelling sine wave of wavelength LAMBDA "
+                     "body lengths as the reference of both directions (a constructed "
+                     "reference, e.g. 0.65; see modworm.analysis."
+                     "travelling_wave_coefficients)")  # fmt: skip
+    c.add_argument("--optimized", metavar="STORE|ALPHA.npy", help="add the row 'optimized': "
+                   "the connectome of a fit (modworm fit ga ... --store STORE) with its "
+                   "best scale factors (Table 1 row 2)")  # fmt: skip
     c.add_argument("--no-base", action="store_true", help="leave out the base model's row")
     c.add_argument("--out", required=True, metavar="DIR", help="folder for table.csv and "
                    "table.png")  # fmt: skip
@@ -88,7 +102,7 @@ def _references(text: str | None):
 
 def _compare(args) -> int:
     from modworm.analysis import load_eigenworm_basis
-    from modworm.variations import get_variation
+    from modworm.variations import get_variation, variation_names
     from modworm.variations.compare import compare_variations, write_table
 
     if args.trials < 1:
@@ -100,8 +114,26 @@ def _compare(args) -> int:
         get_variation(n)  # unknown names fail before any run
     basis = load_eigenworm_basis(args.basis) if args.basis else None
     fwd, bwd = _references(args.reference_coefficients)
-    if fwd is not None and basis is None:
-        raise ModwormError("--reference-coefficients needs --basis (the eigenworm modes).")
+    note = None
+    if (fwd is not None or args.reference_wave) and basis is None:
+        raise ModwormError(
+            "--reference-coefficients/--reference-wave need --basis (the eigenworm modes)."
+        )
+    if args.reference_wave:
+        from modworm.analysis import travelling_wave_coefficients
+
+        fwd = bwd = travelling_wave_coefficients(basis, wavelength_bl=args.reference_wave)
+        note = (
+            f"Reference coefficients (both directions): an ideal travelling sine wave of "
+            f"wavelength {args.reference_wave:g} body lengths on basis {args.basis} "
+            f"({' '.join(f'{c:.4f}' for c in fwd)}), a constructed reference, not in-vivo data."
+        )
+    elif fwd is not None:
+        note = f"Reference coefficients: {args.reference_coefficients}."
+    if args.optimized:
+        from modworm.variations import optimized_connectome
+
+        names = [*(names or variation_names()), optimized_connectome(args.optimized)]
 
     def progress(name, side, direction):
         print(f"{name}: {side} touch -> {direction}", file=sys.stderr, flush=True)
@@ -117,11 +149,12 @@ def _compare(args) -> int:
         include_base=not args.no_base,
         progress=progress,
     )
-    path = write_table(rows, args.out)
+    path = write_table(rows, args.out, note=note)
     for r in rows:
         print(
             f"{r['variation']:<20} ({r['posterior_direction']}, {r['anterior_direction']})  "
-            f"fwd {100 * r['fwd_error']:.1f} %  bwd {100 * r['bwd_error']:.1f} %"
+            f"fwd {100 * r['fwd_error']:.1f} ± {100 * r['fwd_error_ci']:.1f} %  "
+            f"bwd {100 * r['bwd_error']:.1f} ± {100 * r['bwd_error_ci']:.1f} %"
         )
     print(f"wrote {path}", file=sys.stderr)
     return 0

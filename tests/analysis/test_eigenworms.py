@@ -255,3 +255,23 @@ def test_eigenworms_coefficients_error_and_pca(tmp_path):
     pca = eigenworms(post, t, n_modes=3)
     assert pca.basis_source == "pca" and pca.basis.shape == (48, 3)
     assert np.all(np.diff(pca.variance_explained) <= 0)
+
+
+def test_travelling_wave_coefficients_equal_the_sampled_pipeline():
+    """The closed form equals eigenworm_coefficients of a sampled travelling wave over
+    whole periods, for either direction, any amplitude and any orientation."""
+    from modworm.analysis import travelling_wave_coefficients
+
+    basis = _orthonormal_basis()
+    s = np.linspace(0.0, 1.0, 48)
+    t = np.arange(0.0, 6.0, 0.01)  # 4 whole periods of 1.5 s
+    for lam, sign, amp in ((0.65, 1, 0.8), (1.5, -1, 0.2)):
+        phi = 0.3 + amp * np.cos(2 * np.pi * (s[None, :] / lam - sign * t[:, None] / 1.5))
+        sampled = eigenworm_coefficients(phi, basis, t)
+        exact = travelling_wave_coefficients(basis, wavelength_bl=lam)
+        np.testing.assert_allclose(exact, sampled, rtol=0, atol=1e-12)
+        assert exact.sum() == pytest.approx(1.0)
+    with pytest.raises(ModwormError, match="wavelength_bl"):
+        travelling_wave_coefficients(basis, wavelength_bl=0.0)
+    with pytest.raises(ModwormError, match="48"):
+        travelling_wave_coefficients(basis.T)

@@ -114,3 +114,33 @@ def test_channels_and_all(base):
     np.testing.assert_array_equal(every.synapse.weights_nS, cook.synapse.weights_nS)
     assert every.config["lgc55"]["connections"]
     assert len(every.channels) == len(ch.channels)
+
+
+def test_optimized_connectome_scales_every_connection(base, tmp_path):
+    import json
+
+    from modworm.fitting import ConnectionScales
+    from modworm.variations import optimized_connectome
+
+    scales = ConnectionScales.of(base)
+    alpha = np.full(scales.size, 1.5)
+    v = optimized_connectome(alpha, connectome="varshney2011-adjusted")
+    assert v.spec_overrides() == {"model.connectome": "varshney2011-adjusted"}
+    assert v.weight_noise() == 0.10
+    out = v(base)
+    np.testing.assert_allclose(
+        np.asarray(out.synapse.weights_nS), 1.5 * np.asarray(base.synapse.weights_nS)
+    )
+    assert out.config["variations"] == ["optimized"]
+    with pytest.raises(Exception, match="2866 connections"):
+        optimized_connectome(np.ones(3))(base)
+    # from a fit store: best_alpha.npy, and the connectome named in meta.json's spec
+    np.save(tmp_path / "best_alpha.npy", alpha)
+    spec = '[model]\nconnectome = "varshney2011-adjusted"\n'
+    (tmp_path / "meta.json").write_text(json.dumps({"spec": spec}))
+    v = optimized_connectome(tmp_path)
+    assert v.spec_overrides() == {"model.connectome": "varshney2011-adjusted"}
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(Exception, match="best_alpha.npy"):
+        optimized_connectome(empty)

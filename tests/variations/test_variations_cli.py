@@ -29,3 +29,12 @@ def test_help_lists_the_subcommands(capsys):
     with pytest.raises(SystemExit):
         main(["variations", "--help"])
     assert "compare" in capsys.readouterr().out
+
+
+def test_compare_reference_wave_needs_a_basis(tmp_path, capsys):
+    rc = main(["variations", "compare", "lgc55", "--reference-wave", "0.65",
+               "--out", str(tmp_path)])  # fmt: skip
+    assert rc == 2 and "--basis" in capsys.readouterr().err
+    rc = main(["variations", "compare", "lgc55", "--optimized", str(tmp_path / "nope"),
+               "--out", str(tmp_path)])  # fmt: skip
+    assert rc == 2 and "neither a fit store" in capsys.readouterr().err

@@ -23,6 +23,7 @@ from modworm.analysis._eigenworms import (
     load_coefficients,
     load_eigenworm_basis,
     midline_angles,
+    travelling_wave_coefficients,
 )
 from modworm.analysis._forces import ForceBalance, force_balance, split_dorsal_ventral
 from modworm.analysis._heading import heading, turning_angle
@@ -88,6 +89,7 @@ __all__ = [
     "joint_angles",
     "load_coefficients",
     "load_eigenworm_basis",
+    "travelling_wave_coefficients",
     "locomotion_direction",
     "mean_signed_speed",
     "midline_angles",

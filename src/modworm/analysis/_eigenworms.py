@@ -34,6 +34,7 @@ __all__ = [
     "load_coefficients",
     "load_eigenworm_basis",
     "midline_angles",
+    "travelling_wave_coefficients",
 ]
 
 #: Number of body angles of the eigenworm bases (Stephens et al. 2008; Brown et al. 2013).
@@ -407,6 +408,51 @@ def eigenworm_error(a: ArrayLike, b: ArrayLike) -> float:
             f"shapes {a.shape} and {b.shape}."
         )
     return float(np.mean(np.abs(a - b)))
+
+
+def travelling_wave_coefficients(
+    basis: ArrayLike,
+    *,
+    wavelength_bl: float = 0.65,
+) -> np.ndarray:
+    r"""Normalised eigenworm coefficients of an ideal travelling sine wave (SM §XII).
+
+    A constructed reference for the eigenworm error (Eq. 34) where no experimental
+    coefficients are at hand: body angles
+    :math:`\theta_j(t) = \cos(2\pi s_j/\lambda - \omega t)` at the 48 points
+    :math:`s_j = j/47` of the body (head 0, tail 1; :func:`body_angles` with
+    ``along="index"`` samples the same way), each frame's mean removed, projected on
+    the modes; the 2-norm of each mode's projection over whole periods, normalised to
+    sum 1 (as :func:`eigenworm_coefficients` does). Over whole periods the 2-norm of
+    mode k is proportional to :math:`|\sum_j B_{jk} (e^{i 2\pi s_j/\lambda} - m)|`
+    (m the mean over j), so the result is exact, and independent of the amplitude, the
+    period and the direction of travel (forward and backward waves give the same).
+
+    Parameters
+    ----------
+    basis:
+        (48, K) eigenworm modes.
+    wavelength_bl:
+        Wavelength λ of the body wave in body lengths (default 0.65: crawling on agar,
+        where λ/L is about 0.6–0.7; in water it is about 1.5).
+
+    Returns
+    -------
+    numpy.ndarray
+        (K,) coefficients summing to 1.
+    """
+    b = check_basis(basis, what="travelling_wave_coefficients basis")
+    lam = float(wavelength_bl)
+    if not (np.isfinite(lam) and lam > 0):
+        raise ModwormError(
+            f"travelling_wave_coefficients: wavelength_bl must be a positive number of body "
+            f"lengths (e.g. 0.65); got {wavelength_bl!r}."
+        )
+    s = np.linspace(0.0, 1.0, b.shape[0])
+    z = np.exp(2j * np.pi * s / lam)
+    z = z - z.mean()
+    c = np.abs(z @ b)
+    return c / c.sum()
 
 
 @dataclasses.dataclass(frozen=True)

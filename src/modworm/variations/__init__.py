@@ -9,12 +9,16 @@ registry (:func:`variations`, ``modworm variations list``):
 * ``channels`` — AWA and AVL with non-linear channels
 * ``all`` — updated-connectome + lgc55 + channels
 
+:func:`optimized_connectome` makes the variation "updated connectome × fitted scale
+factors" (Table 1 row 2) from a fit's result.
+
 >>> from modworm.variations import get_variation, lgc55   # doctest: +SKIP
 >>> model = get_variation("lgc55")(default_model())
 >>> model = lgc55(neurons=["AVB"])(default_model())
 """
 
 from modworm.variations.lgc55 import LGC55_EXPRESSING, TYRAMINERGIC, lgc55, lgc55_polarity
+from modworm.variations.optimized import optimized_connectome
 from modworm.variations.registry import (
     Variation,
     apply_variations,
@@ -32,6 +36,7 @@ __all__ = [
     "get_variation",
     "lgc55",
     "lgc55_polarity",
+    "optimized_connectome",
     "register",
     "variation_names",
     "variations",

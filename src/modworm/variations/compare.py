@@ -22,21 +22,74 @@ import numpy as np
 
 from modworm._errors import ModwormError
 
-__all__ = ["COLUMNS", "compare_variations", "write_table"]
+__all__ = [
+    "COLUMNS",
+    "PAPER_TABLE1",
+    "TRIAL_COLUMNS",
+    "compare_variations",
+    "mean_ci",
+    "table_markdown",
+    "write_table",
+]
 
-#: Columns of ``table.csv``.
+#: Columns of ``table.csv``. Errors are the mean over trials of each trial's Eq. 34 error;
+#: ``*_ci`` the half-width of their 95 % confidence interval (Student's t, N − 1 degrees
+#: of freedom; NaN for one trial); ``mean_error`` per trial the mean of its forward and
+#: backward errors (trial i of both ensembles), as Table 1's "mean eigenworm error".
 COLUMNS = (
     "variation",
     "posterior_direction",
     "anterior_direction",
     "fwd_error",
     "bwd_error",
+    "mean_error",
+    "fwd_error_ci",
+    "bwd_error_ci",
+    "mean_error_ci",
     "fwd_speed_bl_s",
     "bwd_speed_bl_s",
+    "fwd_speed_ci",
+    "bwd_speed_ci",
+    "posterior_forward_trials",
+    "anterior_backward_trials",
     "trials",
     "fwd_coefficients",
     "bwd_coefficients",
+    "fwd_coefficients_ci",
+    "bwd_coefficients_ci",
 )
+
+#: Columns of ``trials.csv``: one line per trial of every ensemble.
+TRIAL_COLUMNS = (
+    "variation",
+    "touch",
+    "trial",
+    "status",
+    "direction",
+    "speed_bl_s",
+    "error",
+    "coefficients",
+)
+
+#: The paper's Table 1 (Kim et al., §3.8): directions (posterior, anterior) and
+#: normalised eigenworm errors against its in-vivo coefficients, in %, mean ± CI, keyed
+#: by modworm's variation names (``optimized``: the GA-optimised updated connectome).
+PAPER_TABLE1: dict[str, dict[str, Any]] = {
+    "static-synapses": {"directions": ("forward", "forward"), "mean": (13.0, 0.2),
+                        "fwd": (11.7, 0.2), "bwd": (14.3, 0.5)},
+    "optimized": {"directions": ("forward", "forward"), "mean": (8.3, 0.6),
+                  "fwd": (1.9, 0.2), "bwd": (14.6, 1.2)},
+    "channels": {"directions": ("forward", "backward"), "mean": (14.8, 2.1),
+                 "fwd": (14.7, 2.7), "bwd": (14.9, 2.4)},
+    "base": {"directions": ("forward", "backward"), "mean": (13.1, 0.8),
+             "fwd": (14.0, 1.3), "bwd": (12.2, 1.7)},
+    "lgc55": {"directions": ("forward", "backward"), "mean": (12.8, 0.8),
+              "fwd": (13.3, 1.1), "bwd": (12.3, 1.3)},
+    "all": {"directions": ("forward", "backward"), "mean": (10.9, 1.2),
+            "fwd": (8.8, 2.3), "bwd": (13.0, 0.5)},
+    "updated-connectome": {"directions": ("forward", "backward"), "mean": (5.6, 0.7),
+                           "fwd": (6.4, 1.1), "bwd": (4.8, 1.6)},
+}  # fmt: skip
 
 _SCENARIOS = (("posterior", "pulse-forward"), ("anterior", "pulse-backward"))
 
@@ -107,8 +160,29 @@ def _direction(dirs: Sequence[str]) -> str:
     return "forward" if f > b else "backward" if b > f else "none"
 
 
+def mean_ci(values: Sequence[float], level: float = 0.95) -> tuple[float, float]:
+    """Mean and the half-width of its ``level`` confidence interval (Student's t).
+
+    Non-finite values are left out; NaN half-width for fewer than two values."""
+    v = np.asarray([x for x in values if x is not None and math.isfinite(float(x))], float)
+    if v.size == 0:
+        return math.nan, math.nan
+    if v.size == 1:
+        return float(v[0]), math.nan
+    from scipy import stats
+
+    half = stats.t.ppf(0.5 + level / 2, v.size - 1) * v.std(ddof=1) / math.sqrt(v.size)
+    return float(v.mean()), float(half)
+
+
+def _entry(v):
+    from modworm.variations.registry import Variation, get_variation
+
+    return v if isinstance(v, Variation) else get_variation(v)
+
+
 def compare_variations(
-    names: Sequence[str] | None = None,
+    names: Sequence[Any] | None = None,
     *,
     trials: int = 10,
     duration_s: float | None = 8.0,
@@ -121,66 +195,177 @@ def compare_variations(
 ) -> list[dict[str, Any]]:
     """One row per variation (``base`` first): directions, errors, speeds.
 
-    ``basis``: a (48, K) eigenworm basis (or None: no coefficients, errors NaN);
-    ``reference_forward/backward``: K reference coefficients each (None: NaN errors).
+    ``names``: registered variation names or :class:`~modworm.variations.Variation`
+    objects (e.g. :func:`modworm.variations.optimized_connectome`); default all
+    registered ones. ``basis``: a (48, K) eigenworm basis (or None: no coefficients,
+    errors NaN); ``reference_forward/backward``: K reference coefficients each (None:
+    NaN errors). Each row's ``trial_records`` lists every trial (:data:`TRIAL_COLUMNS`).
     """
     from modworm.analysis import eigenworm_coefficients, eigenworm_error
     from modworm.experiments import run_ensemble
     from modworm.experiments.ensemble import member
-    from modworm.variations.registry import get_variation, variation_names
+    from modworm.variations.registry import variation_names
 
-    chosen = [get_variation(n) for n in (variation_names() if names is None else names)]
+    chosen = [_entry(n) for n in (variation_names() if names is None else names)]
     rows: list[dict[str, Any]] = []
     entries: list[Any] = ([None] if include_base else []) + chosen
     for v in entries:
-        row: dict[str, Any] = {"variation": "base" if v is None else v.name, "trials": trials}
+        name = "base" if v is None else v.name
+        row: dict[str, Any] = {"variation": name, "trials": trials}
+        records: list[dict[str, Any]] = []
+        errors: dict[str, list[float]] = {}
         for side, scen in _SCENARIOS:
+            key = "fwd" if side == "posterior" else "bwd"
             spec, variants = _trials(scen, v, trials, duration_s, noise)
             ds = run_ensemble(spec, variants)
             dirs = [str(d) for d in np.asarray(ds["direction"].values)]
+            speeds = [float(x) for x in np.asarray(ds["mean_speed_bl_s"].values)]
             row[f"{side}_direction"] = _direction(dirs)
-            key = "fwd" if side == "posterior" else "bwd"
-            row[f"{key}_speed_bl_s"] = float(np.nanmean(ds["mean_speed_bl_s"].values))
-            err = math.nan
-            if basis is not None:
-                coefs = []
-                for i in range(ds.sizes["variant"]):
-                    m = member(ds, i)
-                    if str(m.attrs.get("status", "success")) != "success":
-                        continue
+            wanted = "forward" if side == "posterior" else "backward"
+            row[f"{side}_{wanted}_trials"] = sum(d == wanted for d in dirs)
+            row[f"{key}_speed_bl_s"], row[f"{key}_speed_ci"] = mean_ci(speeds)
+            ref = reference_forward if key == "fwd" else reference_backward
+            coefs: list[np.ndarray] = []
+            errs: list[float] = []
+            for i in range(ds.sizes["variant"]):
+                m = member(ds, i)
+                status = str(m.attrs.get("status", "success"))
+                c, e = None, math.nan
+                if basis is not None and status == "success":
                     t0 = float(np.asarray(ds["t0_s"].values)[i])
-                    coefs.append(eigenworm_coefficients(m, basis, t0_s=t0))
-                ref = reference_forward if key == "fwd" else reference_backward
-                if coefs and ref is not None:
-                    err = eigenworm_error(np.mean(coefs, axis=0), np.asarray(ref, float))
-                row[f"{key}_coefficients"] = np.mean(coefs, axis=0).tolist() if coefs else []
-            row[f"{key}_error"] = err
+                    c = np.asarray(eigenworm_coefficients(m, basis, t0_s=t0), float)
+                    coefs.append(c)
+                    if ref is not None:
+                        e = eigenworm_error(c, np.asarray(ref, float))
+                errs.append(e)
+                records.append({
+                    "variation": name, "touch": side, "trial": i, "status": status,
+                    "direction": dirs[i], "speed_bl_s": speeds[i], "error": e,
+                    "coefficients": [] if c is None else c.tolist(),
+                })  # fmt: skip
+            errors[key] = errs
+            row[f"{key}_error"], row[f"{key}_error_ci"] = mean_ci(errs)
+            if coefs:
+                cm = np.asarray(coefs)
+                stats = [mean_ci(cm[:, k]) for k in range(cm.shape[1])]
+                row[f"{key}_coefficients"] = [m_ for m_, _ in stats]
+                row[f"{key}_coefficients_ci"] = [h for _, h in stats]
             if progress is not None:
-                progress(row["variation"], side, row[f"{side}_direction"])
+                progress(name, side, row[f"{side}_direction"])
+        both = [(a + b) / 2 for a, b in zip(errors["fwd"], errors["bwd"], strict=False)]
+        row["mean_error"], row["mean_error_ci"] = mean_ci(both)
+        row["trial_records"] = records
         rows.append(row)
     return rows
 
 
-def write_table(rows: Sequence[dict[str, Any]], out_dir: str | Path) -> Path:
-    """``out_dir/table.csv`` (:data:`COLUMNS`) and ``out_dir/table.png`` (errors and
-    directions per variation); returns the CSV path."""
+def _pct(m: float, h: float) -> str:
+    if not math.isfinite(m):
+        return "—"
+    return f"{100 * m:.1f} ± {100 * h:.1f} %" if math.isfinite(h) else f"{100 * m:.1f} %"
+
+
+def _dirs(a: str, b: str) -> str:
+    short = {"forward": "FWD", "backward": "BWD"}
+    return f"({short.get(a, 'none')}, {short.get(b, 'none')})"
+
+
+def table_markdown(rows: Sequence[dict[str, Any]], *, note: str | None = None) -> str:
+    """Table 1 as Markdown: each measured column beside the paper's (:data:`PAPER_TABLE1`)."""
+    head = (
+        "| variation | directions (posterior, anterior) | paper | mean error | paper | "
+        "FWD error | paper | BWD error | paper | FWD speed (BL/s) | BWD speed (BL/s) | "
+        "trials FWD after posterior / BWD after anterior |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+    )
+    lines = []
+    for r in rows:
+        p = PAPER_TABLE1.get(r["variation"])
+
+        def paper(k, p=p):
+            return f"{p[k][0]:.1f} ± {p[k][1]:.1f} %" if p else "—"
+
+        def speed(k, r=r):
+            m = float(r.get(f"{k}_speed_bl_s", math.nan))
+            h = float(r.get(f"{k}_speed_ci", math.nan))
+            if not math.isfinite(m):
+                return "—"
+            return f"{m:+.3f} ± {h:.3f}" if math.isfinite(h) else f"{m:+.3f}"
+
+        n = r.get("trials", "")
+        lines.append(
+            f"| {r['variation']} | {_dirs(r['posterior_direction'], r['anterior_direction'])} | "
+            f"{_dirs(*p['directions']) if p else '—'} | "
+            f"{_pct(float(r.get('mean_error', math.nan)), float(r.get('mean_error_ci', math.nan)))}"
+            f" | {paper('mean')} | "
+            f"{_pct(float(r.get('fwd_error', math.nan)), float(r.get('fwd_error_ci', math.nan)))}"
+            f" | {paper('fwd')} | "
+            f"{_pct(float(r.get('bwd_error', math.nan)), float(r.get('bwd_error_ci', math.nan)))}"
+            f" | {paper('bwd')} | {speed('fwd')} | {speed('bwd')} | "
+            f"{r.get('posterior_forward_trials', '')}/{n} , "
+            f"{r.get('anterior_backward_trials', '')}/{n} |"
+        )
+    text = head + "\n".join(lines) + "\n"
+    text += (
+        "\nErrors: Eq. 34 per trial, mean ± 95 % CI half-width over the trials; the paper's "
+        "columns are its Table 1 (errors against its in-vivo coefficients, mean ± CI).\n"
+    )
+    if note:
+        text += f"\n{note}\n"
+    return text
+
+
+def write_table(
+    rows: Sequence[dict[str, Any]], out_dir: str | Path, *, note: str | None = None
+) -> Path:
+    """``out_dir/table.csv`` (:data:`COLUMNS`), ``trials.csv`` (:data:`TRIAL_COLUMNS`, when
+    the rows carry ``trial_records``), ``table.md`` (measured beside the paper's Table 1;
+    ``note`` appended, e.g. which reference coefficients were used) and ``table.png``
+    (speeds, errors and directions per variation); returns the CSV path. Each file is
+    written to a temporary name and renamed into place."""
     import csv
+    import io
+    import os
 
     out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise ModwormError(f"cannot create the output folder {str(out)!r}: {e}") from None
-    path = out / "table.csv"
-    with path.open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(COLUMNS), extrasaction="ignore")
+
+    def vec(v) -> str:
+        return " ".join(f"{float(c):.6g}" for c in v or [])
+
+    def atomic(name: str, text: str) -> Path:
+        path = out / name
+        tmp = out / f".{name}.tmp"
+        tmp.write_text(text)
+        os.replace(tmp, path)
+        return path
+
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(COLUMNS), extrasaction="ignore", lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        row = {k: r.get(k, "") for k in COLUMNS}
+        for k in ("fwd_coefficients", "bwd_coefficients", "fwd_coefficients_ci",
+                  "bwd_coefficients_ci"):  # fmt: skip
+            row[k] = vec(r.get(k))
+        w.writerow(row)
+    path = atomic("table.csv", buf.getvalue())
+    records = [t for r in rows for t in r.get("trial_records", ())]
+    if records:
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=list(TRIAL_COLUMNS), lineterminator="\n")
         w.writeheader()
-        for r in rows:
-            row = {k: r.get(k, "") for k in COLUMNS}
-            for k in ("fwd_coefficients", "bwd_coefficients"):
-                row[k] = " ".join(f"{c:.6g}" for c in r.get(k) or [])
-            w.writerow(row)
-    _plot(rows, out / "table.png")
+        for t in records:
+            w.writerow({**{k: t.get(k, "") for k in TRIAL_COLUMNS},
+                        "coefficients": vec(t.get("coefficients"))})  # fmt: skip
+        atomic("trials.csv", buf.getvalue())
+    atomic("table.md", table_markdown(rows, note=note))
+    tmp = out / ".table.tmp.png"
+    _plot(rows, tmp)
+    os.replace(tmp, out / "table.png")
     return path
 
 
@@ -190,30 +375,35 @@ def _plot(rows, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    short = {"forward": "FWD", "backward": "BWD"}
     names = [r["variation"] for r in rows]
     x = np.arange(len(rows))
-    panels = [("fwd_speed_bl_s", "bwd_speed_bl_s", "mean signed speed (BL/s)", 1.0)]
+    panels = [("fwd_speed", "bwd_speed", "_bl_s", "mean signed speed (BL/s)", 1.0)]
     if any(math.isfinite(float(r.get("fwd_error", math.nan))) for r in rows):
-        panels.append(("fwd_error", "bwd_error", "eigenworm error (%)", 100.0))
+        panels.append(("fwd_error", "bwd_error", "", "eigenworm error (%)", 100.0))
     fig, axes = plt.subplots(1, len(panels), figsize=(max(5.0, 1.3 * len(rows)) * len(panels),
-                                                      3.8), squeeze=False)  # fmt: skip
-    for ax, (kf, kb, label, scale) in zip(axes[0], panels, strict=True):
-        for k, (key, side) in enumerate(((kf, "posterior touch"), (kb, "anterior touch"))):
-            vals = [scale * float(r.get(key, math.nan)) for r in rows]
-            ax.bar(x + (k - 0.5) * 0.38, np.nan_to_num(vals), width=0.38, label=side)
+                                                      4.0), squeeze=False)  # fmt: skip
+    for ax, (kf, kb, suffix, label, scale) in zip(axes[0], panels, strict=True):
+        for k, (key, side) in enumerate(((kf, "posterior touch (FWD)"),
+                                         (kb, "anterior touch (BWD)"))):  # fmt: skip
+            ci_key = key.replace("_speed", "_speed_ci") if suffix else f"{key}_ci"
+            vals = [scale * float(r.get(key + suffix, math.nan)) for r in rows]
+            err = [scale * float(r.get(ci_key, math.nan)) for r in rows]
+            ax.bar(x + (k - 0.5) * 0.38, np.nan_to_num(vals), width=0.38, label=side,
+                   yerr=np.nan_to_num(err), capsize=3)  # fmt: skip
+            if not suffix:
+                paper = [PAPER_TABLE1.get(n, {}).get(key[:3], (math.nan, 0))[0] for n in names]
+                ax.plot(x + (k - 0.5) * 0.38, paper, "k_", ms=14, mew=2,
+                        label="paper (Table 1)" if k == 0 else None)  # fmt: skip
         ax.axhline(0.0, color="k", lw=0.6)
         ax.set_xticks(x, names, rotation=20, ha="right")
         ax.set_ylabel(label)
         ax.legend(fontsize=8)
     for i, r in enumerate(rows):
-        d = (
-            short.get(r["posterior_direction"], "none"),
-            short.get(r["anterior_direction"], "none"),
-        )
-        axes[0][0].annotate(f"({d[0]}, {d[1]})", (i, 0), xytext=(0, -24),
-                            textcoords="offset points", ha="center", fontsize=8)  # fmt: skip
-    fig.suptitle("Variations: directions (posterior, anterior touch), speeds, errors", fontsize=10)
+        axes[0][0].annotate(_dirs(r["posterior_direction"], r["anterior_direction"]), (i, 0),
+                            xytext=(0, -24), textcoords="offset points", ha="center",
+                            fontsize=8)  # fmt: skip
+    fig.suptitle("Variations: directions (posterior, anterior touch), speeds and eigenworm "
+                 "errors (mean ± 95 % CI)", fontsize=10)  # fmt: skip
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=120, format="png")
     plt.close(fig)
