@@ -14,7 +14,11 @@ EXAMPLES = """examples:
   # maximise forward speed; a restart with the same arguments continues the store
   modworm fit gradient forward --loss speed --duration 2 --budget 40 --store fit_speed
   modworm fit ga forward --loss eigenworm --basis n2.npy --target coefficients.json \\
-      --population 17 --crossover 0.95 --mutation 0.7 --budget 300 --store fit_paper"""
+      --population 17 --crossover 0.95 --mutation 0.7 --budget 300 --store fit_paper
+  # Table 1 row 2: the updated connectome fitted to forward locomotion (pulse-forward)
+  modworm fit ga pulse-forward --set model.connectome=cook2019-adjusted --loss eigenworm \\
+      --basis n2.npy --target-wave 0.65 --duration 8 --t0 2 --budget 800 --store fit_t1
+  modworm variations compare --basis n2.npy --reference-wave 0.65 --optimized fit_t1 --out t1"""
 
 
 def add_fit_parser(sub, fmt) -> None:
@@ -46,6 +50,9 @@ def add_fit_parser(sub, fmt) -> None:
     g.add_argument("--target", metavar="FILE[:VAR]", help="target eigenworm coefficients")
     g.add_argument("--target-alpha-seed", type=int, metavar="N", help="target: the "
                    "coefficients of the run with random scale factors from seed N")  # fmt: skip
+    g.add_argument("--target-wave", type=float, metavar="LAMBDA", help="target: the "
+                   "coefficients of an ideal travelling sine wave of wavelength LAMBDA body "
+                   "lengths (a constructed reference, e.g. 0.65)")  # fmt: skip
     g.add_argument("--speed-target", type=float, metavar="BL_PER_S",
                    help="speed loss: (v - target)^2 instead of maximising v")  # fmt: skip
     ga = p.add_argument_group("genetic algorithm (defaults: the paper's)")
@@ -104,14 +111,20 @@ def _cmd_fit(args: argparse.Namespace) -> int:
             raise ModwormError("fit --loss eigenworm needs --basis FILE (48 × K eigenworms).")
         path, var = _file(args.basis)
         basis = load_eigenworm_basis(path, variable=var)
-        if (args.target is None) == (args.target_alpha_seed is None):
+        given = [args.target, args.target_alpha_seed, args.target_wave]
+        if sum(x is not None for x in given) != 1:
             raise ModwormError(
-                "fit --loss eigenworm needs one of --target FILE (coefficients) or "
-                "--target-alpha-seed N (the coefficients of a run with random factors)."
+                "fit --loss eigenworm needs one of --target FILE (coefficients), "
+                "--target-alpha-seed N (the coefficients of a run with random factors) or "
+                "--target-wave LAMBDA (an ideal travelling sine wave)."
             )
         if args.target is not None:
             path, var = _file(args.target)
             target = load_coefficients(path, variable=var)
+        if args.target_wave is not None:
+            from modworm.analysis import travelling_wave_coefficients
+
+            target = travelling_wave_coefficients(basis, wavelength_bl=args.target_wave)
     dt = float(spec.resolve().dt_s)
     if args.loss == "eigenworm" and target is None:
         problem, _, target = target_task(

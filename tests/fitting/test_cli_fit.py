@@ -23,6 +23,9 @@ def test_fit_help_and_errors(tmp_path, capsys):
     b = str(tmp_path / "b.npy")
     _fails(["fit", "ga", "forward", "--loss", "eigenworm", "--budget", "1", "--basis", b,
             "--store", str(tmp_path / "s")], capsys, "--target")  # fmt: skip
+    _fails(["fit", "ga", "forward", "--loss", "eigenworm", "--budget", "1", "--basis", b,
+            "--target-wave", "0.65", "--target-alpha-seed", "1",
+            "--store", str(tmp_path / "s")], capsys, "--target-wave")  # fmt: skip
     _fails(["fit", "ga", "forward", "--loss", "speed", "--budget", "1", "--duration", "0.5",
             "--t0", "0.5", "--store", str(tmp_path / "s")], capsys, "--t0")  # fmt: skip
 
