@@ -18,7 +18,9 @@ EXAMPLES = """examples:
   # Table 1 row 2: the updated connectome fitted to forward locomotion (pulse-forward)
   modworm fit ga pulse-forward --set model.connectome=cook2019-adjusted --loss eigenworm \\
       --basis n2.npy --target-wave 0.65 --duration 8 --t0 2 --budget 800 --store fit_t1
-  modworm variations compare --basis n2.npy --reference-wave 0.65 --optimized fit_t1 --out t1"""
+  modworm variations compare --basis n2.npy --reference-wave 0.65 --optimized fit_t1 --out t1
+  # the GA's populations on a Dask cluster (one chunk of members per worker)
+  modworm fit ga forward --loss speed --budget 200 --store fit_dask --scheduler tcp://head:8786"""
 
 
 def add_fit_parser(sub, fmt) -> None:
@@ -28,9 +30,10 @@ def add_fit_parser(sub, fmt) -> None:
         help="fit per-connection scale factors (SM §XIII): genetic algorithm or gradient",
         description="Fit one scale factor per existing synapse and gap junction (range "
         "[0.5, 1.5]) so that a closed-loop run minimises a behavioural loss: the GA "
-        "(populations as batched ensembles) or an optax optimiser on the autodiff gradient "
-        "through the closed loop. Every finished generation/step is written to --store; "
-        "the same command again continues from it (docs/fitting.md).",
+        "(populations as batched ensembles, or on a Dask cluster with --scheduler) or an "
+        "optax optimiser on the autodiff gradient through the closed loop. Every finished "
+        "generation/step is written to --store; the same command again continues from it "
+        "(docs/fitting.md).",
         epilog=EXAMPLES,
         formatter_class=fmt,
     )
@@ -66,6 +69,9 @@ def add_fit_parser(sub, fmt) -> None:
     ga.add_argument("--sigma", type=float, default=0.1, help="mutation standard deviation")
     ga.add_argument("--elite", type=int, default=1)
     ga.add_argument("--seed", type=int, default=0)
+    ga.add_argument("--scheduler", metavar="ADDRESS", help="evaluate the populations on a "
+                    "Dask cluster (tcp://HOST:8786; needs pip install 'modworm[cluster]'); "
+                    "not part of the run: a store can be continued with or without it")  # fmt: skip
     gr = p.add_argument_group("gradient")
     gr.add_argument("--lr", type=float, default=0.02, help="learning rate (default 0.02)")
     gr.add_argument("--optimizer", choices=["adam", "sgd"], default="adam")
@@ -97,6 +103,11 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     from modworm.fitting.compare import target_task
 
     ensure_x64()
+    if args.scheduler is not None and args.method != "ga":
+        raise ModwormError(
+            "fit: --scheduler is for the genetic algorithm (fit ga); the gradient method runs "
+            "one closed loop at a time in this process: leave out --scheduler."
+        )
     if args.budget <= 0 or args.duration <= 0 or not 0 <= args.t0 < args.duration:
         raise ModwormError("fit: --budget and --duration must be > 0 and 0 <= --t0 < --duration.")
     spec = load_spec(args.spec)
@@ -156,12 +167,30 @@ def _cmd_fit(args: argparse.Namespace) -> int:
             mutation=args.mutation, gene_rate=args.gene_rate, sigma=args.sigma,
             elite=args.elite, seed=args.seed,
         )  # fmt: skip
-        res = run_ga(
-            problem.evaluate_population, problem.scales.size, cfg, store=args.store,
-            meta=meta, budget_evaluations=n_evals, worm_seconds_per_evaluation=args.duration,
-            progress=lambda h: print(f"generation {h['generation']}: best {h['best_loss']:.6g} "
-                                     f"({h['worm_seconds']:g} worm-s)", flush=True),
-        )  # fmt: skip
+        evaluate = problem.evaluate_population
+        pool = None
+        if args.scheduler is not None:
+            from modworm.fitting.dask_population import DaskPopulation, ProblemDescription
+
+            tg = args.speed_target if args.loss == "speed" else target
+            description = ProblemDescription.of(
+                spec, args.loss, duration_s=args.duration, dt_s=problem.dt_s, t0_s=args.t0,
+                basis=basis if args.loss == "eigenworm" else None, target=tg,
+            )  # fmt: skip
+            evaluate = pool = DaskPopulation(description, args.scheduler)
+            print(f"populations on the Dask scheduler {pool.address} "
+                  f"({pool.n_workers()} workers now)", flush=True)  # fmt: skip
+        try:
+            res = run_ga(
+                evaluate, problem.scales.size, cfg, store=args.store,
+                meta=meta, budget_evaluations=n_evals, worm_seconds_per_evaluation=args.duration,
+                progress=lambda h: print(f"generation {h['generation']}: best "
+                                         f"{h['best_loss']:.6g} ({h['worm_seconds']:g} worm-s)",
+                                         flush=True),
+            )  # fmt: skip
+        finally:
+            if pool is not None:
+                pool.close()
     else:
         cfg = GradientConfig(steps=n_evals, learning_rate=args.lr, optimizer=args.optimizer)
         res = run_gradient(

@@ -9,10 +9,13 @@
   (:mod:`modworm.engine.differentiable`).
 * :func:`run_ga` — genetic algorithm (tournament selection, uniform crossover, Gaussian
   mutation clipped to the range, elitism), resumable from its store.
+* :class:`DaskPopulation` — the GA's populations evaluated on a Dask cluster (the
+  problem sent as plain data, a :class:`ProblemDescription`).
 * :func:`run_gradient` — an optax optimiser on the autodiff gradient, projected on the
   range, resumable from its store.
 """
 
+from modworm.fitting.dask_population import DaskPopulation, ProblemDescription
 from modworm.fitting.ga import GAConfig, GAResult, next_generation, run_ga
 from modworm.fitting.gradient import GradientConfig, GradientResult, run_gradient
 from modworm.fitting.losses import (
@@ -31,6 +34,7 @@ __all__ = [
     "DEFAULT_RANGE",
     "LOSSES",
     "ConnectionScales",
+    "DaskPopulation",
     "FitProblem",
     "FitStore",
     "GAConfig",
@@ -38,6 +42,7 @@ __all__ = [
     "GradientConfig",
     "GradientResult",
     "Loss",
+    "ProblemDescription",
     "eigenworm_coefficients_jax",
     "eigenworm_loss",
     "make_loss",
