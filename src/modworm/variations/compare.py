@@ -381,7 +381,7 @@ def _plot(rows, path: Path) -> None:
     if any(math.isfinite(float(r.get("fwd_error", math.nan))) for r in rows):
         panels.append(("fwd_error", "bwd_error", "", "eigenworm error (%)", 100.0))
     fig, axes = plt.subplots(1, len(panels), figsize=(max(5.0, 1.3 * len(rows)) * len(panels),
-                                                      4.0), squeeze=False)  # fmt: skip
+                                                      4.6), squeeze=False)  # fmt: skip
     for ax, (kf, kb, suffix, label, scale) in zip(axes[0], panels, strict=True):
         for k, (key, side) in enumerate(((kf, "posterior touch (FWD)"),
                                          (kb, "anterior touch (BWD)"))):  # fmt: skip
@@ -397,13 +397,14 @@ def _plot(rows, path: Path) -> None:
         ax.axhline(0.0, color="k", lw=0.6)
         ax.set_xticks(x, names, rotation=20, ha="right")
         ax.set_ylabel(label)
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.3), ncol=3)
+    ax0 = axes[0][0]
     for i, r in enumerate(rows):
-        axes[0][0].annotate(_dirs(r["posterior_direction"], r["anterior_direction"]), (i, 0),
-                            xytext=(0, -24), textcoords="offset points", ha="center",
-                            fontsize=8)  # fmt: skip
-    fig.suptitle("Variations: directions (posterior, anterior touch), speeds and eigenworm "
-                 "errors (mean ± 95 % CI)", fontsize=10)  # fmt: skip
+        ax0.text(i, 1.01, _dirs(r["posterior_direction"], r["anterior_direction"]),
+                 transform=ax0.get_xaxis_transform(), ha="center", va="bottom",
+                 fontsize=8)  # fmt: skip
+    fig.suptitle("Variations: directions (posterior, anterior touch) above, speeds and "
+                 "eigenworm errors (mean ± 95 % CI)", fontsize=10)  # fmt: skip
     fig.tight_layout()
     fig.savefig(path, dpi=120, format="png")
     plt.close(fig)
