@@ -74,15 +74,29 @@ def test_markdown_puts_the_paper_beside_the_measured():
 
 @pytest.mark.slow
 def test_short_compare_run(reference_dir):
+    """Two trials of 3 s: base, lgc55 and an "optimised" connectome (α = 1 on the default
+    connectome, so only its ±10 % weight noise differs from the base), errors against the
+    constructed reference (a travelling sine wave of 0.65 body lengths)."""
+    from modworm.analysis import travelling_wave_coefficients
+    from modworm.variations import optimized_connectome
+
     basis = np.load(reference_dir / "eigenworms_48x7.npy")
-    ref = np.full(7, 1 / 7)
+    ref = travelling_wave_coefficients(basis, wavelength_bl=0.65)
+    opt = optimized_connectome(np.ones(2866), connectome="varshney2011-adjusted")
     rows = compare_variations(
-        ["lgc55"], trials=1, duration_s=3.0, basis=basis, reference_forward=ref,
+        ["lgc55", opt], trials=2, duration_s=3.0, basis=basis, reference_forward=ref,
         reference_backward=ref,
     )  # fmt: skip
-    assert [r["variation"] for r in rows] == ["base", "lgc55"]
+    assert [r["variation"] for r in rows] == ["base", "lgc55", "optimized"]
     for r in rows:
         assert r["posterior_direction"] == "forward"
         assert r["anterior_direction"] == "backward"
         assert 0.0 <= r["fwd_error"] < 1.0 and len(r["fwd_coefficients"]) == 7
-        assert len(r["trial_records"]) == 2 and math.isnan(r["fwd_error_ci"])
+        assert len(r["trial_records"]) == 4 and math.isfinite(r["fwd_error_ci"])
+        errs = [t["error"] for t in r["trial_records"] if t["touch"] == "posterior"]
+        assert r["fwd_error"] == pytest.approx(np.mean(errs))
+    # the base and lgc55 trials see the same stimulus noise; the optimised row adds weight
+    # noise, so its trials differ from the base's
+    assert rows[2]["trial_records"][0]["coefficients"] != rows[0]["trial_records"][0][
+        "coefficients"
+    ]
