@@ -179,6 +179,22 @@ def _distributed():
     return distributed
 
 
+def connect(scheduler):
+    """``(client, own)``: a ``distributed.Client`` for ``scheduler`` (an address such as
+    ``tcp://HOST:8786``, a cluster, or a Client, which is used as it is: ``own`` False, so
+    the caller leaves it open)."""
+    distributed = _distributed()
+    if isinstance(scheduler, distributed.Client):
+        return scheduler, False
+    try:
+        return distributed.Client(scheduler), True
+    except OSError as e:
+        raise ModwormError(
+            f"could not reach the Dask scheduler {scheduler!r}: {e}. Check the address "
+            "(tcp://HOST:8786) and that the scheduler is running."
+        ) from None
+
+
 class DaskBackend(AbstractBackend):
     """Runs on the workers of a Dask cluster.
 
@@ -193,18 +209,7 @@ class DaskBackend(AbstractBackend):
     name = "dask"
 
     def __init__(self, scheduler):
-        distributed = _distributed()
-        self._own = not isinstance(scheduler, distributed.Client)
-        if self._own:
-            try:
-                self.client = distributed.Client(scheduler)
-            except OSError as e:
-                raise ModwormError(
-                    f"could not reach the Dask scheduler {scheduler!r}: {e}. Check the address "
-                    "(tcp://HOST:8786) and that the scheduler is running."
-                ) from None
-        else:
-            self.client = scheduler
+        self.client, self._own = connect(scheduler)
 
     def run(self, variants, *, traces=False, jax_cache=None) -> Results:
         distributed = _distributed()

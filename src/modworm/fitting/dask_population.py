@@ -220,27 +220,16 @@ class DaskPopulation:
     def __init__(
         self, description: ProblemDescription, scheduler, *, chunk_size: int | None = None
     ):
-        from modworm.experiments.backends import _distributed
+        from modworm.experiments.backends import connect
 
         if not isinstance(description, ProblemDescription):
             raise ModwormError("DaskPopulation needs a ProblemDescription (plain data).")
         if chunk_size is not None and (not isinstance(chunk_size, int) or chunk_size < 1):
             raise ModwormError(f"chunk_size must be a whole number >= 1; got {chunk_size!r}.")
-        distributed = _distributed()
         self.description = description
         self.chunk_size = chunk_size
         self.worm_seconds = 0.0
-        self._own = not isinstance(scheduler, distributed.Client)
-        if self._own:
-            try:
-                self.client = distributed.Client(scheduler)
-            except OSError as e:
-                raise ModwormError(
-                    f"could not reach the Dask scheduler {scheduler!r}: {e}. Check the address "
-                    "(tcp://HOST:8786) and that the scheduler is running."
-                ) from None
-        else:
-            self.client = scheduler
+        self.client, self._own = connect(scheduler)
         self.address = str(getattr(self.client.scheduler, "address", scheduler))
 
     def n_workers(self) -> int:
