@@ -1,8 +1,9 @@
 """GA vs gradient on the eigenworm-matching task (docs/fitting.md, "Head to head").
 
 Usage: python scripts/fit_head_to_head.py OUT_DIR [DURATION_S] [BUDGET_WORM_S] [LR] [TASK]
-TASK: ``eigenworm`` (default: match the coefficients of a run with random α, seed 1) or
-``speed`` (maximise the forward speed).
+TASK: ``eigenworm`` (default: match the coefficients of a run with random α, seed 1),
+``speed`` (maximise the forward speed) or ``wave`` (match the constructed reference: the
+coefficients of an ideal travelling sine wave of 0.65 body lengths, as in Table 1).
 Needs the N2 basis ../shared/reference/eigenworms_48x7.npy (or MODWORM_EIGENWORM_BASIS).
 """
 
@@ -45,6 +46,15 @@ if task == "speed":
     problem = FitProblem(model, ConnectionScales.of(model), loss, duration_s=duration,
                          stimulus=stim)  # fmt: skip
     print(f"task: maximise forward speed, {problem.scales.size} factors", flush=True)
+elif task == "wave":
+    from modworm.analysis import travelling_wave_coefficients
+
+    model, stim, _ = spec.build()
+    target = travelling_wave_coefficients(basis, wavelength_bl=0.65)
+    loss = make_loss("eigenworm", dt_s=0.01, t0_s=0.5, basis=basis, target=target)
+    problem = FitProblem(model, ConnectionScales.of(model), loss, duration_s=duration,
+                         stimulus=stim)  # fmt: skip
+    print(f"task: travelling wave 0.65 BL, target {np.round(target, 4).tolist()}", flush=True)
 else:
     problem, a_star, target = target_task(spec, basis, duration_s=duration, t0_s=0.5)
     print(f"task: {problem.scales.size} factors, target {np.round(target, 4).tolist()} "
