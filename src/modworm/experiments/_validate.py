@@ -453,6 +453,56 @@ class Parameters(Kind):
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in value}
 
 
+class ChannelParameters(Kind):
+    """Channel parameters by preset: ``PRESET = { capacitance_nF = number,
+    CHANNEL = { FIELD = number } }`` (``[model.channel_parameters]``).
+
+    Stored as nested pairs ``((preset, ((key, number | ((field, number), ...)), ...)), ...)``.
+    Only the shape and the numbers are checked here; the names are checked by the owning
+    section (they depend on the presets).
+    """
+
+    text = "a table of presets, each with capacitance_nF = number and CHANNEL = { FIELD = number }"
+    example = "{ AVL = { shl1 = { g = 0.0 } } }"
+
+    def convert(self, value, key):
+        if isinstance(value, tuple):  # already converted: pairs
+            value = dict(value)
+        if not isinstance(value, Mapping):
+            raise self.fail(key, value)
+        out = []
+        for preset, table in value.items():
+            pk = join(key, str(preset))
+            if isinstance(table, tuple):
+                table = dict(table)
+            if not isinstance(table, Mapping):
+                raise spec_error(
+                    pk,
+                    "must be a table of the preset's parameters",
+                    got=table,
+                    fix=f"write e.g. {pk}.capacitance_nF = 1e-5 or "
+                    f"{pk}.CHANNEL = {{ FIELD = ... }}",
+                )
+            entries = []
+            for name, v in table.items():
+                k = join(pk, str(name))
+                if isinstance(v, tuple):
+                    v = dict(v)
+                if isinstance(v, Mapping):
+                    v = tuple((str(f), Number().convert(x, join(k, str(f)))) for f, x in v.items())
+                else:
+                    v = Number().convert(v, k)
+                entries.append((str(name), v))
+            out.append((str(preset), tuple(entries)))
+        return tuple(out)
+
+    def dump(self, value):
+        return {
+            preset: {k: (dict(v) if isinstance(v, tuple) else v) for k, v in entries}
+            for preset, entries in value
+        }
+
+
 def unknown_key(key: str, name: str, allowed: Sequence[str], fix: str | None = None) -> SpecError:
     section = key.rsplit(".", 1)[0] if "." in key else ""
     where = f"[{section}]" if section else "the top level"

@@ -82,12 +82,16 @@ def build_nervous_system(spec):
         with at_key(f"model.ablate.connections[{i}]"):
             system = system.ablate_connection(c.pre, c.post, c.kind)
     if m.channels:
-        from modworm.neural.channels import PRESETS
+        from modworm.neural.channels import PRESETS, configure_preset
 
+        membranes = {}
+        for c in m.channels:
+            params = m.channel_parameters_of(c)
+            with at_key(f"model.channel_parameters.{c}" if params else "model.channels"):
+                membrane = configure_preset(c, params)
+            membranes.update({name: membrane for name in PRESETS[c][1]})
         with at_key("model.channels"):
-            system = system.with_channels(
-                {name: PRESETS[c][0]() for c in m.channels for name in PRESETS[c][1]}
-            )
+            system = system.with_channels(membranes)
     if m.variations:
         from modworm.variations import get_variation
 

@@ -33,6 +33,7 @@ from modworm.data._sources import CONNECTOMES, DEFAULT_CONNECTOME
 from modworm.experiments._validate import (
     BASE_DIR,
     Bool,
+    ChannelParameters,
     Choice,
     Choices,
     FilePath,
@@ -444,6 +445,16 @@ def _variation_connectome(m) -> str | None:
     return out
 
 
+#: The neuron models of ``[model] channels`` (modworm.neural.channels.PRESETS; a test checks).
+_CHANNEL_PRESETS = ("AWA", "AVL")
+_CAPACITANCE_KEY = "capacitance_nF"
+
+
+def _default_capacitance(make) -> float:
+    """A channel preset's default capacitance (nF), for the "Fix:" of a message."""
+    return float(inspect.signature(make).parameters[_CAPACITANCE_KEY].default)
+
+
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class ModelSpec(Section):
     """``[model]``: which data and modules make up the worm, and their parameters."""
@@ -460,7 +471,12 @@ class ModelSpec(Section):
     feedback: FeedbackSpec = spec_field(FeedbackSpec, default=FeedbackSpec())
     #: neuron models with non-linear channels (CHANNELS.md), e.g. ``["AWA", "AVL"]``:
     #: each replaces the base equations of its neurons (AWA: AWAL, AWAR; AVL: AVL)
-    channels: tuple[str, ...] = spec_field(Choices(("AWA", "AVL")), default=())
+    channels: tuple[str, ...] = spec_field(Choices(_CHANNEL_PRESETS), default=())
+    #: parameters of those models by preset, channel (its keyword in AWA()/AVL()) and
+    #: field, e.g. ``{"AVL": {"shl1": {"g": 0.0}}, "AWA": {"capacitance_nF": 2e-5}}``
+    channel_parameters: tuple[tuple[str, tuple[tuple[str, Any], ...]], ...] = spec_field(
+        ChannelParameters(), default=()
+    )
     #: the chemical-synapse module: "graded" (Eq. 4, default) or "static" (s = σ(ΔV), SM §XIV)
     synapse: str | None = spec_field(Choice(("graded", "static")))
     #: named variations of modworm.variations applied in order (docs/variations.md)
@@ -468,6 +484,7 @@ class ModelSpec(Section):
 
     def check(self, key):
         self.neural_parameters(join(key, "neural"))
+        self._check_channel_parameters(join(key, "channel_parameters"))
         wanted = _variation_connectome(self)
         if wanted and self.connectome and self.connectome != wanted:
             raise spec_error(
@@ -495,10 +512,84 @@ class ModelSpec(Section):
 
     def to_dict(self) -> dict:
         d = super().to_dict()
-        for k in ("neural", "muscle", "channels", "variations"):
+        for k in ("neural", "muscle", "channels", "channel_parameters", "variations"):
             if not getattr(self, k):
                 d.pop(k, None)
         return d
+
+    def _check_channel_parameters(self, key: str) -> None:
+        """Names of ``[model.channel_parameters]``: listed presets, their channels, fields."""
+        if not self.channel_parameters:
+            return
+        from modworm.neural.channels import PRESETS, preset_parameter_names
+
+        for preset, entries in self.channel_parameters:
+            pk = join(key, preset)
+            if preset not in _CHANNEL_PRESETS:
+                raise unknown_key(
+                    pk,
+                    preset,
+                    _CHANNEL_PRESETS,
+                    "name a preset listed in model.channels (the names are case-sensitive)",
+                )
+            if preset not in self.channels:
+                listed = ", ".join(f'"{c}"' for c in (*self.channels, preset))
+                fix = f"add it to model.channels (channels = [{listed}]) or remove [{pk}]"
+                if {"channels", "all"} & set(self.variations):
+                    fix += (
+                        "; the `channels` variation attaches the default presets, so to change "
+                        "their parameters list them in model.channels instead of the variation"
+                    )
+                raise spec_error(
+                    pk,
+                    f"sets parameters of {preset!r}, which model.channels does not list",
+                    fix=fix,
+                )
+            names = preset_parameter_names(preset)
+            for name, value in entries:
+                k = join(pk, name)
+                if name == _CAPACITANCE_KEY:
+                    if isinstance(value, tuple) or value <= 0.0:
+                        raise spec_error(
+                            k,
+                            "must be a number > 0 (the neuron's capacitance, nF)",
+                            got=dict(value) if isinstance(value, tuple) else value,
+                            fix=f"write e.g. {k} = {_default_capacitance(PRESETS[preset][0])!r}",
+                        )
+                elif name in names:
+                    if not isinstance(value, tuple):
+                        raise spec_error(
+                            k,
+                            "must be a table of the channel's parameters "
+                            f"({', '.join(names[name])})",
+                            got=value,
+                            fix=f"write e.g. {k} = {{ {names[name][0]} = {value!r} }}",
+                        )
+                    for field, _ in value:
+                        if field not in names[name]:
+                            raise unknown_key(
+                                join(k, field),
+                                field,
+                                names[name],
+                                "name a field of this channel (CHANNELS.md's symbols, "
+                                "docs/channels.md)",
+                            )
+                else:
+                    raise unknown_key(
+                        k,
+                        name,
+                        [_CAPACITANCE_KEY, *names],
+                        f"name a channel by its keyword in modworm.neural.{preset}() "
+                        "(or capacitance_nF)",
+                    )
+
+    def channel_parameters_of(self, preset: str) -> dict[str, Any]:
+        """``[model.channel_parameters.PRESET]`` as a dict (``{}`` when not set): what
+        :func:`modworm.neural.channels.configure_preset` takes."""
+        for name, entries in self.channel_parameters:
+            if name == preset:
+                return {k: (dict(v) if isinstance(v, tuple) else v) for k, v in entries}
+        return {}
 
     def neural_parameters(self, key: str = "model.neural"):
         """:class:`~modworm.neural.NeuralParameters` with the overrides applied."""

@@ -4,6 +4,9 @@
   gates (independent ``(x∞, τ)`` or one linear system ``x' = M(V) x + c(V)``)
 * :class:`Membrane` — a neuron model: channels and capacitance
 * :func:`AWA` (Liu et al. 2018) and :func:`AVL` (Jiang et al. 2022), with their channels
+* :data:`PRESETS` — these by name; :func:`configure_preset` — one with parameters set
+  by name (``configure_preset("AVL", {"shl1": {"g": 0.0}})``, what a run
+  specification's ``[model.channel_parameters]`` gives)
 
 Attach them with :meth:`modworm.neural.NervousSystem.with_channels`, e.g.
 ``system.with_channels({"AWAL": AWA(), "AWAR": AWA(), "AVL": AVL()})``.
@@ -18,12 +21,13 @@ from modworm.neural.channels._base import (
     param,
     x_inf,
 )
+from modworm.neural.channels._presets import (
+    PRESETS,
+    configure_preset,
+    preset_parameter_names,
+)
 from modworm.neural.channels.avl import AVL, CCA1, EGL19, EGL36, EXP2, NCA, SHL1, UNC2
 from modworm.neural.channels.awa import AWA, AWACalcium, AWAPotassium
-
-#: Neuron models by name, for run specifications (``[model] channels = ["AWA", "AVL"]``):
-#: each attaches to the neurons of its class.
-PRESETS = {"AWA": (AWA, ("AWAL", "AWAR")), "AVL": (AVL, ("AVL",))}
 
 __all__ = [
     "AVL",
@@ -43,6 +47,8 @@ __all__ = [
     "CoupledChannel",
     "Leak",
     "Membrane",
+    "configure_preset",
     "param",
+    "preset_parameter_names",
     "x_inf",
 ]
