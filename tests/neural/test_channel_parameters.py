@@ -226,3 +226,18 @@ def test_build_puts_the_changed_membranes_on_their_neurons():
         assert same_tree(by_neuron[name], want)
         assert float(system.capacitance_nF[system.neurons.index(name)]) == 2e-5
     assert same_tree(by_neuron["AVL"], AVL(shl1=SHL1(g=0.0)))
+
+
+def test_ensemble_builds_one_system_per_channel_parameters():
+    """Variants that differ only in channel parameters get their own nervous systems
+    (the ensemble's cache of built systems is keyed on them)."""
+    from modworm.experiments import scenario
+    from modworm.experiments.ensemble import _Models
+
+    base = scenario("forward").with_overrides({"model.channels": ["AVL"], "duration_s": 0.1})
+    other = base.with_overrides({"model.channel_parameters": {"AVL": {"shl1": {"g": 0.0}}}})
+    models = _Models([base, other], [None, None])
+    a, b = models[0].nervous_system, models[1].nervous_system
+    ga = [c for c in a.channels[0].membrane.channels if type(c).__name__ == "SHL1"][0]
+    gb = [c for c in b.channels[0].membrane.channels if type(c).__name__ == "SHL1"][0]
+    assert float(gb.g) == 0.0 and float(ga.g) != 0.0

@@ -359,6 +359,18 @@ def cross(first: Sequence[Variant], second: Sequence[Variant]) -> list[Variant]:
 
 
 # ============================================================================ models
+#: The ``[model]`` keys the nervous system is built from (before ablations): variants that
+#: agree on them share one built system.
+_SYSTEM_KEYS = (
+    "connectome",
+    "neural",
+    "channels",
+    "channel_parameters",
+    "synapse",
+    "variations",
+)
+
+
 class _Models(Sequence):
     """The variants' models, built on access (so that only one batch of models is alive).
 
@@ -382,7 +394,7 @@ class _Models(Sequence):
         spec = self.specs[i]
         m = spec.to_dict()["model"]
         sys_key = json.dumps(
-            {k: m.get(k) for k in ("connectome", "neural", "channels", "synapse", "variations")},
+            {k: m.get(k) for k in _SYSTEM_KEYS},
             sort_keys=True,
         )
         if sys_key not in self._systems:
