@@ -149,3 +149,32 @@ def test_module_swap_keeps_jit_vmap_grad():
     fd = (_final_V(with_slope(0.125 + eps))[2] - _final_V(with_slope(0.125 - eps))[2]) / (2 * eps)
     np.testing.assert_allclose(g, fd, rtol=1e-4, atol=1e-8)
     assert isinstance(sysm.synapse, StaticSynapses)
+
+
+def test_with_channel_neurons_converges_to_scipy():
+    """Static synapses and a channel neuron (AWA's membrane on AVBL) in one system: the
+    implicit substep with the channel currents converges to SciPy (Radau on V and the
+    gates) at second order; the explicit form it replaces was first order with errors
+    of 4.3 mV here at h = 0.5 ms (docs/variations.md)."""
+    from modworm.neural.channels import AWA
+
+    sysm = with_static_synapses(
+        toy().with_channels({"AVBL": AWA()}), slope_per_mV=0.125, resting="sigmoid"
+    )
+    dt, T = 0.01, 40
+    t = np.arange(T) * dt
+    I = np.zeros((T, 3))
+    I[:, 0] = 40.0 * (1.0 + np.sin(2 * np.pi * t / 0.4))
+    I[:, 2] = 25.0 * (t > 0.1)  # AWA above its threshold
+    V0 = np.array([-20.0, -30.0, -60.0])
+    ref = static_reference_neural(sysm, I, dt, V0, rtol=1e-10, atol=1e-9, method="Radau")
+    errs = []
+    for ss in (20, 40):
+        ds = simulate_neural(
+            sysm, duration_s=T * dt, dt_s=dt, stimulus=I, V0=V0, s0=np.full(3, 0.5),
+            integrator=CrankNicolsonStaggered(substeps=ss), startup_s=0.0,
+        )  # fmt: skip
+        errs.append(np.max(np.abs(np.asarray(ds.V)[10:] - ref["V"][10:])))
+    assert ref["V"][:, 2].max() - ref["V"][:, 2].min() > 30.0  # the channel neuron moved
+    assert errs[0] < 0.3  # mV, at h = 0.5 ms
+    assert errs[1] < 0.35 * errs[0]  # second order

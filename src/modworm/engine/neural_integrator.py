@@ -436,8 +436,10 @@ class CrankNicolsonStaggered(eqx.Module):
         KVE = _K_times(ops, V_E) if jnp.ndim(V_E) else 0.0
         channels = bool(system.channels)
         # a synapse module without activity dynamics solves the substep itself, implicit
-        # in its activity (StaticSynapses.voltage_substep)
-        implicit = None if channels else getattr(system.synapse, "voltage_substep", None)
+        # in its activity (StaticSynapses.voltage_substep), with the channel currents
+        # when the system has channel neurons
+        implicit = getattr(system.synapse, "voltage_substep", None)
+        cn = system.channel_free_mask() if channels else None
 
         def substep(carry, m):
             V, V_prev, s_half, _, x_half, _ = carry
@@ -451,7 +453,18 @@ class CrankNicolsonStaggered(eqx.Module):
             if implicit is not None:
                 Vth0 = Vth_a + f0 * (Vth_b - Vth_a)
                 tol = self.rtol * scale + self.atol_mV
-                V_new, ok = implicit(ops, V, V_prev, I0, I1, Vth0, Vth1, V_E, KVE, tol)
+                ch = None
+                if channels:
+
+                    def current(v1, x_half=x_half):
+                        # gates at the end of the substep, as in _channel_solve
+                        x_end = system.advance_channels(x_half, v1 + V_E, 0.5 * ops.h)
+                        return system.channel_current_pA(v1 + V_E, x_end)
+
+                    ch = (cn, current)
+                V_new, ok = implicit(
+                    ops, V, V_prev, I0, I1, Vth0, Vth1, V_E, KVE, tol, channels=ch
+                )
             elif channels:
                 V_new, ok = self._channel_solve(
                     system, ops, V, guess, scale, g, j_syn, x_half, I0, I1, KVE, V_E

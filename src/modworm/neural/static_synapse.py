@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import equinox as eqx
 import jax
+import jax.flatten_util
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
@@ -163,13 +164,15 @@ class StaticSynapses(AbstractSynapse):
         )
 
     # ------------------------------------------------------------------ implicit step
-    def voltage_substep(self, ops, V, V_prev, I0, I1, Vth0, Vth1, V_E, KVE, tol):
+    def voltage_substep(
+        self, ops, V, V_prev, I0, I1, Vth0, Vth1, V_E, KVE, tol, channels=None
+    ):
         """One substep of the integrator, implicit in ``s``: ``(V_{n+1}, ok)``.
 
         :class:`~modworm.engine.neural_integrator.CrankNicolsonStaggered` calls this
-        instead of its own voltage solve when the synapse module has it (and the system
-        has no channel neurons). It solves the implicit-midpoint form of the
-        integrator's Crank–Nicolson step, the activity taken at the midpoint voltage,
+        instead of its own voltage solve when the synapse module has it. It solves the
+        implicit-midpoint form of the integrator's Crank–Nicolson step, the activity
+        taken at the midpoint voltage,
 
             (2C/h + K + diag g(s)) y = (2C/h) 2 V_n - 2 (K V_E + g(s) V_E) + 2 (j0 + j(s))
                                         + I_n + I_{n+1},
@@ -181,14 +184,60 @@ class StaticSynapses(AbstractSynapse):
         differentiation (one Newton step at the root carries them). ``ok`` is False
         when the last Newton correction exceeds ``tol`` (mV) plus :attr:`newton_rtol`
         of the predicted voltage change.
+
+        ``channels``: for a system with channel neurons, ``(cn, current)`` from the
+        integrator: ``cn`` is 1 on Crank–Nicolson rows and 0 on the channel neurons'
+        backward-Euler rows (``ops.two_c_over_h`` holds ``C/(θh)`` per row), and
+        ``current(V_{n+1})`` the channel currents at the end of the substep (gates
+        advanced with ``V_{n+1}`` held). The residual, in ``V_{n+1}``, is then the
+        integrator's θ-scheme with everything taken exactly at its time level,
+
+            (C/(θh)) (V₁ - V₀) + (K + diag g(s)) (V₁ + cn V₀)
+                + (1 + cn) (K V_E + g(s) V_E - j0 - j(s)) + I_ch(V₁) - I₁ - cn I₀ = 0,
+        where a row's ``g(s)``, ``j(s)`` take the presynaptic activity at the row's own
+        time level: ``s = σ(β ((V₀ + V₁)/2 + V_E − (Vth₀ + Vth₁)/2))`` on Crank–Nicolson
+        rows, ``σ(β (V₁ + V_E − Vth₁))`` on backward-Euler rows (with one activity for
+        all rows, a channel neuron's end-of-step activity makes its postsynaptic
+        Crank–Nicolson rows first order). For ``cn = 1`` everywhere this is the form
+        above; the channel currents enter with their exact dependence on ``V₁``
+        (Newton, not one fixed linearisation).
         """
-        tc, K, P_inv = ops.two_c_over_h, ops.K, ops.P_inv
+        tc, K = ops.two_c_over_h, ops.K
+        crit = tol + self.newton_rtol * (1.0 + jnp.max(jnp.abs(2.0 * (V - V_prev))))
+        if channels is not None:
+            cn, current = channels
+            w = 1.0 + cn
+            Vth_mid = 0.5 * (Vth0 + Vth1)
+            const = tc * V - cn * (K @ V) + w * (ops.j0 - KVE) + I1 + cn * I0
+
+            def residual_v(v1):
+                # a row's synaptic input at its own time level: the presynaptic activity
+                # at the midpoint for Crank–Nicolson rows, at the end for backward Euler
+                g_m, j_m = ops.terms(self.activity(0.5 * (v1 + V) + V_E - Vth_mid))
+                g_e, j_e = ops.terms(self.activity(v1 + V_E - Vth1))
+                g = cn * g_m + (1.0 - cn) * g_e
+                j = cn * j_m + (1.0 - cn) * j_e
+                return (
+                    tc * v1 + K @ v1 + g * (v1 + cn * V) + w * (g * V_E - j) + current(v1)
+                    - const
+                )  # fmt: skip
+
+            return self._newton(residual_v, 2.0 * V - V_prev, crit, ops.P_inv)
         Vth_mid = 0.5 * (Vth0 + Vth1)
         const = 2.0 * tc * V - 2.0 * KVE + 2.0 * ops.j0 + I0 + I1
 
         def residual(y):
             g, j = ops.terms(self.activity(0.5 * y + V_E - Vth_mid))
             return tc * y + K @ y + g * y + 2.0 * g * V_E - 2.0 * j - const
+
+        # from the extrapolated voltage: y0 = (2 V_n - V_{n-1}) + V_n
+        y, ok = self._newton(residual, 3.0 * V - V_prev, crit, ops.P_inv)
+        return y - V, ok
+
+    def _newton(self, residual, x0, crit, P_inv):
+        """Root of ``residual`` from ``x0``: Newton with GMRES steps preconditioned by
+        ``P_inv``, then one step at the root that carries the (implicit) derivatives.
+        Returns ``(x, ok)``, ``ok`` when the last correction is within ``crit``."""
 
         def gmres(lin, b):
             x, _ = jax.scipy.sparse.linalg.gmres(
@@ -203,28 +252,25 @@ class StaticSynapses(AbstractSynapse):
             )
             return x
 
-        y0 = 3.0 * V - V_prev  # (2 V_n - V_{n-1}) + V_n
-        crit = tol + self.newton_rtol * (1.0 + jnp.max(jnp.abs(2.0 * (V - V_prev))))
-
         def cond(c):
             _, last, k = c
             return (last > crit) & (k < self.newton_max_iter)
 
         def body(c):
-            y, _, k = c
-            r, lin = jax.linearize(residual, y)
-            dy = gmres(lin, -r)
-            return y + dy, jnp.max(jnp.abs(dy)), k + 1
+            x, _, k = c
+            r, lin = jax.linearize(residual, x)
+            dx = gmres(lin, -r)
+            return x + dx, jnp.max(jnp.abs(dx)), k + 1
 
         # Newton to convergence, then one more step that carries the derivatives: at the
         # root it is -J⁻¹ ∂R, the implicit derivative (the loop itself is not traced)
-        y_root, _, _ = jax.lax.while_loop(
-            cond, body, (jax.lax.stop_gradient(y0), jnp.asarray(jnp.inf, y0.dtype), 0)
+        x_root, _, _ = jax.lax.while_loop(
+            cond, body, (jax.lax.stop_gradient(x0), jnp.asarray(jnp.inf, x0.dtype), 0)
         )
-        y_root = jax.lax.stop_gradient(y_root)
-        r, lin = jax.linearize(residual, y_root)
-        dy = gmres(lin, -r)
-        return y_root + dy - V, jnp.max(jnp.abs(dy)) <= crit
+        x_root = jax.lax.stop_gradient(x_root)
+        r, lin = jax.linearize(residual, x_root)
+        dx = gmres(lin, -r)
+        return x_root + dx, jnp.max(jnp.abs(dx)) <= crit
 
     # ------------------------------------------------------------------ current
     # the current and its products are the graded module's (same weights, same terms)
@@ -269,7 +315,9 @@ def static_reference_neural(
 ) -> dict:
     """SciPy solve of Eqs. 1–3 with ``s = σ(ΔV)`` (the static module's oracle).
 
-    The state is ``V`` only (n ODEs); ``I_ext`` and ``Vth`` are interpolated linearly
+    The state is ``V`` (n ODEs), and the channel gates for a system with channel neurons
+    (CHANNELS.md; they start at their steady state at ``V0``); ``I_ext`` and ``Vth`` are
+    interpolated linearly
     between grid points, as :func:`modworm.engine.scipy_reference.scipy_reference_neural`
     does for the graded model. Returns ``t``, ``V``, ``s`` (= σ(ΔV)), ``Vth`` on the grid.
     """
@@ -286,10 +334,21 @@ def static_reference_neural(
     t_grid = np.arange(T) * dt_s
     Vth_grid = np.asarray(system.resting_potential_mV(jnp.asarray(I_grid)))
 
+    n = system.n
+    V0 = np.asarray(V0_mV, float)
+    # with channel neurons the state is V and the flattened gates (their steady state at V0)
+    flat0, unravel = jax.flatten_util.ravel_pytree(system.channel_state(jnp.asarray(V0)))
+    y0 = np.concatenate([V0, np.asarray(flat0, float)])
+
     @jax.jit
-    def f(V, I, Vth):
+    def f(y, I, Vth):
+        V, gates = y[:n], unravel(y[n:])
         s = syn.activity(V - Vth)
-        return (-system.membrane_current_pA(V, s) + I) / system.capacitance_nF
+        dV = (-system.membrane_current_pA(V, s, gates) + I) / system.capacitance_nF
+        if not system.channels:
+            return dV
+        dx, _ = jax.flatten_util.ravel_pytree(system.channel_derivatives(V, gates))
+        return jnp.concatenate([dV, dx])
 
     jac = jax.jit(jax.jacfwd(f))
 
@@ -304,7 +363,7 @@ def static_reference_neural(
     sol = solve_ivp(
         lambda t, y: np.asarray(f(y, *interp(t))),
         (0.0, t_grid[-1]),
-        np.asarray(V0_mV, float),
+        y0,
         method=method,
         t_eval=t_grid,
         rtol=rtol,
@@ -313,5 +372,5 @@ def static_reference_neural(
     )
     if not sol.success:
         raise ModwormError(f"static_reference_neural: SciPy solve failed: {sol.message}")
-    V = sol.y.T
+    V = sol.y.T[:, :n]
     return {"t": t_grid, "V": V, "s": np.asarray(syn.activity(V - Vth_grid)), "Vth": Vth_grid}
