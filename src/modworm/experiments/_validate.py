@@ -114,6 +114,14 @@ class Kind:
             fix = f"write e.g. {key} = {self.example}"
         return spec_error(key, problem or f"must be {self.text}", got=value, fix=fix, **kw)
 
+    def table(self, value: Any, key: str) -> Mapping:
+        """``value`` as a mapping (converted pairs are accepted), or this kind's error."""
+        if isinstance(value, tuple):  # already converted: pairs
+            value = dict(value)
+        if not isinstance(value, Mapping):
+            raise self.fail(key, value)
+        return value
+
 
 class Text(Kind):
     text = "a non-empty string"
@@ -406,10 +414,7 @@ class PathTable(Kind):
         self.example = '{ raster = "raster.png" }'
 
     def convert(self, value, key):
-        if isinstance(value, tuple):  # already converted: pairs
-            value = dict(value)
-        if not isinstance(value, Mapping):
-            raise self.fail(key, value)
+        value = self.table(value, key)
         out = []
         for name, path in value.items():
             if name not in self.options:
@@ -431,10 +436,7 @@ class Parameters(Kind):
     example = "{ gap_conductance_nS = 0.1 }"
 
     def convert(self, value, key):
-        if isinstance(value, tuple):
-            value = dict(value)
-        if not isinstance(value, Mapping):
-            raise self.fail(key, value)
+        value = self.table(value, key)
         out = []
         for name, v in value.items():
             k = join(key, name)
@@ -466,10 +468,7 @@ class ChannelParameters(Kind):
     example = "{ AVL = { shl1 = { g = 0.0 } } }"
 
     def convert(self, value, key):
-        if isinstance(value, tuple):  # already converted: pairs
-            value = dict(value)
-        if not isinstance(value, Mapping):
-            raise self.fail(key, value)
+        value = self.table(value, key)
         out = []
         for preset, table in value.items():
             pk = join(key, str(preset))
