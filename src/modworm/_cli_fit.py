@@ -92,11 +92,9 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     from modworm.experiments.overrides import parse_assignment
     from modworm.experiments.runner import load_spec
     from modworm.fitting import (
-        ConnectionScales,
         FitProblem,
         GAConfig,
         GradientConfig,
-        make_loss,
         run_ga,
         run_gradient,
     )
@@ -143,12 +141,10 @@ def _cmd_fit(args: argparse.Namespace) -> int:
             target_seed=args.target_alpha_seed, chunk_steps=args.chunk_steps,
         )  # fmt: skip
     else:
-        model, stim, _ = spec.build()
         tg = args.speed_target if args.loss == "speed" else target
-        loss = make_loss(args.loss, dt_s=dt, t0_s=args.t0, basis=basis, target=tg)
-        problem = FitProblem(
-            model, ConnectionScales.of(model), loss, duration_s=args.duration, dt_s=dt,
-            stimulus=stim, seed=int(spec.resolve().seeds[0]), chunk_steps=args.chunk_steps,
+        problem = FitProblem.from_spec(
+            spec, args.loss, duration_s=args.duration, dt_s=dt, t0_s=args.t0, basis=basis,
+            target=tg, chunk_steps=args.chunk_steps,
         )  # fmt: skip
     n_evals = int(args.budget // args.duration)
     meta = {

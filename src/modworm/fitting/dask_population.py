@@ -127,28 +127,17 @@ class ProblemDescription:
 
     def build(self):
         """The :class:`~modworm.fitting.problem.FitProblem` (as ``modworm fit`` builds it:
-        the spec's model and stimulus, all connections scaled, seed = the spec's first)."""
+        :meth:`FitProblem.from_spec <modworm.fitting.problem.FitProblem.from_spec>`)."""
         from modworm._jax import ensure_x64
         from modworm.experiments.spec import RunSpec
-        from modworm.fitting.losses import make_loss
         from modworm.fitting.problem import FitProblem
-        from modworm.fitting.scales import ConnectionScales
 
         ensure_x64()
         spec = RunSpec.from_toml_text(self.spec_toml, source="a DaskPopulation's spec")
-        model, stimulus, _ = spec.build()
-        loss = make_loss(
-            self.loss, dt_s=self.dt_s, t0_s=self.t0_s, basis=self.basis, target=self.target
-        )
-        return FitProblem(
-            model,
-            ConnectionScales.of(model),
-            loss,
-            duration_s=self.duration_s,
-            dt_s=self.dt_s,
-            stimulus=stimulus,
-            seed=int(spec.resolve().seeds[0]),
-        )
+        return FitProblem.from_spec(
+            spec, self.loss, duration_s=self.duration_s, dt_s=self.dt_s, t0_s=self.t0_s,
+            basis=self.basis, target=self.target,
+        )  # fmt: skip
 
 
 #: Problems built in this (worker) process, by :meth:`ProblemDescription.key`.

@@ -73,6 +73,36 @@ class FitProblem:
         )
         self.rollout()  # prepared eagerly: the stimulus grid is NumPy work
 
+    @classmethod
+    def from_spec(
+        cls,
+        spec,
+        loss: str,
+        *,
+        duration_s: float,
+        dt_s: float,
+        t0_s: float,
+        basis=None,
+        target=None,
+        **kw,
+    ) -> FitProblem:
+        """The problem ``modworm fit`` solves: the spec's model and stimulus, every
+        connection scaled, the loss ``make_loss(loss, ...)``, the initial state from the
+        spec's first seed; ``kw``: other fields (e.g. ``chunk_steps``)."""
+        from modworm.fitting.losses import make_loss
+
+        model, stimulus, _ = spec.build()
+        return cls(
+            model,
+            ConnectionScales.of(model),
+            make_loss(loss, dt_s=dt_s, t0_s=t0_s, basis=basis, target=target),
+            duration_s=duration_s,
+            dt_s=dt_s,
+            stimulus=stimulus,
+            seed=int(spec.resolve().seeds[0]),
+            **kw,
+        )
+
     # ------------------------------------------------------------- differentiable
     def rollout(self):
         if self._rollout is None:

@@ -279,15 +279,9 @@ class StaticSynapses(AbstractSynapse):
     prepare_sparse = GradedSynapses.prepare_sparse
 
     # ------------------------------------------------------------------ rest
-    def resting_activity(self):
-        return jnp.broadcast_to(self.resting_s, (self.weights_nS.shape[0],))
-
-    def resting_terms(self):
-        s_eq = self.resting_activity()
-        w = self.weights_nS
-        d = w @ s_eq - jnp.diagonal(w) * s_eq
-        b = (w * self.reversal_mV) @ s_eq
-        return d, b
+    # the rest is the graded module's too (s = resting_s on every neuron)
+    resting_activity = GradedSynapses.resting_activity
+    resting_terms = GradedSynapses.resting_terms
 
 
 def with_static_synapses(system, *, slope_per_mV: float | None = None, resting="graded"):
