@@ -47,7 +47,7 @@ def test_table_columns(tmp_path):
     md = (tmp_path / "out" / "table.md").read_text()
     assert "reference: a test vector" in md
     assert (tmp_path / "out" / "table.png").exists()
-    assert not list((tmp_path / "out").glob(".*tmp*"))  # written by rename
+    assert not list((tmp_path / "out").glob(".*"))  # written by rename: no temporary left
 
 
 def test_mean_ci_is_students_t():

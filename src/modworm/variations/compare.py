@@ -325,7 +325,8 @@ def write_table(
     written to a temporary name and renamed into place."""
     import csv
     import io
-    import os
+
+    from modworm.io import atomic_path
 
     out = Path(out_dir)
     try:
@@ -337,11 +338,9 @@ def write_table(
         return " ".join(f"{float(c):.6g}" for c in v or [])
 
     def atomic(name: str, text: str) -> Path:
-        path = out / name
-        tmp = out / f".{name}.tmp"
-        tmp.write_text(text)
-        os.replace(tmp, path)
-        return path
+        with atomic_path(out / name) as tmp:
+            tmp.write_text(text)
+        return out / name
 
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=list(COLUMNS), extrasaction="ignore", lineterminator="\n")
@@ -363,9 +362,8 @@ def write_table(
                         "coefficients": vec(t.get("coefficients"))})  # fmt: skip
         atomic("trials.csv", buf.getvalue())
     atomic("table.md", table_markdown(rows, note=note))
-    tmp = out / ".table.tmp.png"
-    _plot(rows, tmp)
-    os.replace(tmp, out / "table.png")
+    with atomic_path(out / "table.png") as tmp:
+        _plot(rows, tmp)  # saved with format="png" (the temporary name has no suffix)
     return path
 
 
