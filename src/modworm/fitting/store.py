@@ -4,8 +4,8 @@ written atomically, and ``meta.json`` with what the run is.
 A restarted run reads the folder, checks that ``meta.json`` describes the same run (the
 optimiser's settings and the problem), and continues after the last finished record.
 Each record is written to a temporary file in the folder and renamed into place
-(``os.replace``), so a run killed while writing leaves the previous records intact and
-no half-written one.
+(:func:`modworm.io.atomic_path`), so a run killed while writing leaves the previous
+records intact and no half-written one.
 """
 
 from __future__ import annotations
@@ -13,12 +13,12 @@ from __future__ import annotations
 import json
 import os
 import re
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from modworm._errors import ModwormError
+from modworm.io import atomic_path, save_npz_atomic
 
 __all__ = ["FitStore"]
 
@@ -47,7 +47,8 @@ class FitStore:
                     f"{', '.join(diff)}); use a new --store folder or the same settings."
                 )
             return
-        _atomic_write(path, text.encode("utf-8"))
+        with atomic_path(path) as tmp:
+            tmp.write_text(text)
 
     # ----------------------------------------------------------------- records
     def indices(self) -> list[int]:
@@ -64,13 +65,7 @@ class FitStore:
         return self.folder / f"{self.prefix}_{index:05d}.npz"
 
     def write(self, index: int, **arrays) -> Path:
-        import io
-
-        buf = io.BytesIO()
-        np.savez(buf, **{k: np.asarray(v) for k, v in arrays.items()})
-        path = self.path(index)
-        _atomic_write(path, buf.getvalue())
-        return path
+        return save_npz_atomic(self.path(index), **{k: np.asarray(v) for k, v in arrays.items()})
 
     def read(self, index: int) -> dict[str, np.ndarray]:
         with np.load(self.path(index), allow_pickle=False) as z:
@@ -78,20 +73,6 @@ class FitStore:
 
     def history(self) -> list[dict[str, np.ndarray]]:
         return [self.read(i) for i in self.indices()]
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def _json_default(o):
