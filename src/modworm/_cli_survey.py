@@ -182,7 +182,10 @@ def _base_spec(args):
 
 def _survey(args):
     from modworm.experiments import ablation_survey, grid_survey, line_search, noise_survey
+    from modworm.experiments._validate import check_seed
 
+    if args.seed is not None:
+        check_seed(args.seed)
     base = _base_spec(args)
     name = Path(args.source).stem if args.source.lower().endswith(".toml") else args.source
     if args.survey == "ablation":
@@ -271,13 +274,24 @@ def cmd_survey(args) -> int:
 
 def cmd_results(args) -> int:
     from modworm.cli import _check_out
-    from modworm.experiments import summarize
+    from modworm.experiments import ResultStore, summarize
     from modworm.experiments.results import summary_text
     from modworm.io import atomic_path
 
     csv = _check_out(args.csv, (".csv",)) if args.csv else None
     png = _check_out(args.plot, (".png", ".pdf", ".svg")) if args.plot else None
-    df = summarize(args.store)
+    store = ResultStore(args.store, warn=False)  # damaged rows: moved aside, reported here
+    try:
+        df = summarize(store)
+    finally:
+        if store.damaged:
+            n = len(store.damaged)
+            lines = [f"{n} damaged row file{'s' if n > 1 else ''} moved aside (not summarized; "
+                     "resuming the survey with its command reruns their variants):"]  # fmt: skip
+            for d in store.damaged:
+                where = str(d.moved_to) if d.moved_to else "left in place (could not be moved)"
+                lines.append(f"  {d.path} ({d.reason}) -> {where}")
+            print("\n".join(lines), file=sys.stderr)
     print(summary_text(df))
     if csv is not None:
         with atomic_path(csv) as tmp:

@@ -7,6 +7,8 @@ Layout::
                                fingerprint, command, versions, variants (id, label, kind)
       runs/<variant_id>.parquet   one row of metrics per finished run (ok or failed)
       traces/<variant_id>.nc      the full result (NetCDF), only with traces=True
+      damaged/                 files found damaged, moved aside with their bytes intact
+                               (``damaged/runs/<id>.parquet``, ``damaged/manifest.json``, …)
       .lock                    held (flock) by the survey writing to the store
 
 Every file is written to a temporary name in its folder and renamed (``os.replace``)
@@ -15,14 +17,38 @@ written after its traces, so a row always means a finished run. Rows are keyed b
 variant's stable id: a resumed survey runs only the variants without a row and can
 never write one twice. :meth:`ResultStore.open` refuses a survey whose fingerprint
 differs from the manifest's (another command on the same folder).
+
+Damaged files (a truncated or zero-byte file, garbage, a Parquet row without the row's
+columns, a trace that HDF5/Zarr cannot open, a manifest that is not JSON) are never
+read as results and never deleted: they are moved into ``damaged/`` (the same relative
+path; ``.1``, ``.2``, … when that name is taken), each named in a warning and listed in
+:attr:`ResultStore.damaged`.
+
+* A damaged **row** is moved aside when the rows are read (:meth:`ResultStore.table`,
+  ``rows``, ``modworm results summarize``): the rest is read as before, and a resumed
+  survey reruns that variant.
+* A damaged **trace** is found when a survey resumes (:meth:`ResultStore.open`: each
+  trace is opened, its metadata read) or when :meth:`ResultStore.load_trace` cannot
+  read it: it is moved aside together with its variant's row (the row is intact; it
+  goes to ``damaged/runs/``), so that the resumed survey reruns the variant and writes
+  both again.
+* A damaged (or missing) **manifest** is rebuilt when a survey resumes, if that is safe:
+  every row left in ``runs/`` is a variant of the survey being resumed (the ids hash each
+  variant's resolved spec and description, so such a row is exactly that variant's
+  result). The damaged manifest is kept as ``damaged/manifest.json``; the new one records
+  ``rebuilt``. Otherwise, and when the store is only read, :class:`StoreError` names the
+  file and the fix (rerun the command that made the store, or use a new folder).
 """
 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import fcntl
 import json
+import logging
 import os
+import re
 import shutil
 import time
 from collections.abc import Iterator, Mapping
@@ -32,12 +58,16 @@ from typing import Any
 from modworm._errors import ModwormError
 from modworm.io import atomic_path
 
-__all__ = ["MANIFEST", "TRACE_FORMATS", "ResultStore", "StoreError"]
+__all__ = ["DAMAGED", "MANIFEST", "TRACE_FORMATS", "DamagedFile", "ResultStore", "StoreError"]
 
 #: Name of the manifest file, and the store format it describes.
 MANIFEST = "manifest.json"
 FORMAT = "modworm-survey-store"
 FORMAT_VERSION = 1
+#: Folder of a store where damaged files are moved (same relative path inside it).
+DAMAGED = "damaged"
+
+log = logging.getLogger(__name__)
 
 
 class StoreError(ModwormError):
@@ -68,15 +98,20 @@ def _write_zarr(ds, target: Path) -> None:
             "keep the default NetCDF traces."
         ) from None
     tmp = target.with_name(f".{target.name}.{os.getpid()}.part")
-    if tmp.exists():
-        shutil.rmtree(tmp)
+    old = target.with_name(f".{target.name}.{os.getpid()}.old.part")
+    for t in (tmp, old):
+        if t.exists():
+            shutil.rmtree(t)
     try:
         # Zarr format 2: fixed-width strings (neuron names) have no Zarr 3 specification yet
         ds.to_zarr(tmp, mode="w", consolidated=False, zarr_format=2)
+        if target.exists():  # a killed run's traces, written before it could write its row
+            os.rename(target, old)
         os.replace(tmp, target)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+    shutil.rmtree(old, ignore_errors=True)
 
 
 def _schema_type(name: str, value: Any):
@@ -108,16 +143,148 @@ def _row_table(row: Mapping[str, Any]):
     return pa.Table.from_arrays(arrays, schema=pa.schema(fields))
 
 
+def _fsync(path: Path) -> None:
+    """Flush ``path`` (a file or a folder) to disk, where the file system allows it: a
+    row's bytes reach the disk before its name, so a crash cannot leave an empty row."""
+    with contextlib.suppress(OSError):
+        fd = os.open(path, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+#: Columns every row has (what resuming and the summaries read) and their kind.
+_ROW_COLUMNS = {
+    "variant_id": "text",
+    "label": "text",
+    "kind": "text",
+    "group": "text",
+    "status": "text",
+    "error": "text",
+    "direction": "text",
+    "mean_speed_bl_s": "number",
+    "mean_speed_um_s": "number",
+    "distance_bl": "number",
+}
+
+
+def _reason(e: BaseException) -> str:
+    """An exception as a short one-line reason."""
+    text = " ".join(str(e).split()) or type(e).__name__
+    text = re.sub(r"^Could not open Parquet input source '[^']*': ", "", text)  # the path again
+    return text if len(text) <= 160 else text[:157] + "..."
+
+
+def _row_problem(table, stem: str) -> str | None:
+    """Why a row file's table is not a store row of variant ``stem``, or None."""
+    import pyarrow as pa
+
+    if table.num_rows != 1:
+        return f"{table.num_rows} rows instead of one"
+    missing = [c for c in _ROW_COLUMNS if c not in table.column_names]
+    if missing:
+        return f"no column {', '.join(missing)}"
+    for name, what in _ROW_COLUMNS.items():
+        if len(table.schema.get_all_field_indices(name)) != 1:
+            return f"column {name} appears more than once"
+        t = table.schema.field(name).type
+        if what == "text":
+            ok = pa.types.is_string(t) or pa.types.is_large_string(t)
+        else:
+            ok = pa.types.is_floating(t) or pa.types.is_integer(t)
+        if not ok:
+            return f"column {name} is {t}, not {'text' if what == 'text' else 'a number'}"
+    vid = table.column("variant_id")[0].as_py()
+    if vid != stem:
+        return f"its variant_id is {vid!r}, not its file name's"
+    return None
+
+
+def _trace_problem(p: Path) -> str | None:
+    """Why the trace ``p`` cannot be opened (its metadata read), or None. Cheap: HDF5
+    finds a truncated NetCDF file at opening (its superblock records the file's end);
+    damage inside the data shows only when it is loaded (:meth:`ResultStore.load_trace`)."""
+    try:
+        if p.suffix == ".zarr":
+            if not p.is_dir():
+                return "not a Zarr folder"
+            try:
+                import zarr  # noqa: F401
+            except ImportError:  # cannot tell; load_trace says how to install it
+                return None
+            import xarray as xr
+
+            with xr.open_zarr(p, consolidated=False):
+                pass
+        else:
+            if not p.is_file():
+                return "not a file"
+            if p.stat().st_size == 0:
+                return "empty (0 bytes)"
+            import h5py
+
+            with h5py.File(p, "r"):
+                pass
+    except PermissionError as e:
+        raise StoreError(
+            f"cannot read the trace {str(p)!r} ({_reason(e)}); check its permissions."
+        ) from None
+    except Exception as e:  # noqa: BLE001 - whatever the reader says, the file is unusable
+        return _reason(e)
+    return None
+
+
+def _stored_command(path: Path) -> str:
+    """The ``command`` of a damaged manifest, where its text still holds it, else ''."""
+    with contextlib.suppress(OSError, ValueError):
+        text = path.read_bytes().decode("utf-8", errors="replace")
+        m = re.search(r'"command":\s*("(?:[^"\\]|\\.)*")', text)
+        if m:
+            return str(json.loads(m.group(1)))
+    return ""
+
+
+@dataclasses.dataclass(frozen=True)
+class DamagedFile:
+    """A store file found damaged (see the module docstring)."""
+
+    #: Where it was.
+    path: Path
+    #: Where its bytes are now (in ``STORE/damaged/``); None when it could not be moved
+    #: (left in place, not read).
+    moved_to: Path | None
+    #: ``"row"``, ``"trace"`` or ``"manifest"``.
+    kind: str
+    #: What is wrong with it.
+    reason: str
+    #: The variant of a row or trace.
+    variant_id: str | None = None
+    #: A damaged trace's row (intact), moved aside with it so that the variant reruns.
+    row_moved_to: Path | None = None
+    #: The whole message (what the warning says).
+    message: str = ""
+
+    def __str__(self) -> str:
+        return self.message
+
+
 class ResultStore:
     """A survey's store (see the module docstring for the layout).
 
     Use :meth:`open` to start or resume a survey (checks the manifest and takes the
     lock); ``ResultStore(path)`` alone reads an existing store.
+
+    ``warn``: log a warning (logger ``modworm.experiments.store``) for each damaged file
+    moved aside; either way :attr:`damaged` lists them.
     """
 
-    def __init__(self, path: str | os.PathLike):
+    def __init__(self, path: str | os.PathLike, *, warn: bool = True):
         self.path = Path(path)
         self._lock_fd: int | None = None
+        self._warn = warn
+        #: The damaged files this object found and moved aside (:class:`DamagedFile`).
+        self.damaged: list[DamagedFile] = []
 
     # ------------------------------------------------------------------ folders
     @property
@@ -127,6 +294,11 @@ class ResultStore:
     @property
     def traces_dir(self) -> Path:
         return self.path / "traces"
+
+    @property
+    def damaged_dir(self) -> Path:
+        """``STORE/damaged``: where damaged files are moved (made when one is)."""
+        return self.path / DAMAGED
 
     def row_path(self, variant_id: str) -> Path:
         return self.runs_dir / f"{variant_id}.parquet"
@@ -145,7 +317,10 @@ class ResultStore:
         return None
 
     def load_trace(self, variant_id: str):
-        """The variant's full result as an ``xarray.Dataset`` (loaded), NetCDF or Zarr."""
+        """The variant's full result as an ``xarray.Dataset`` (loaded), NetCDF or Zarr.
+
+        A trace that cannot be read is moved aside with its row (so that resuming the
+        survey reruns the variant) and :class:`StoreError` says so."""
         import xarray as xr
 
         p = self.find_trace(variant_id)
@@ -155,42 +330,258 @@ class ResultStore:
                 "survey with --traces to keep them."
             )
         if p.suffix == ".zarr":
-            with xr.open_zarr(p, consolidated=False) as ds:
-                return ds.load()
-        from modworm.engine import load_dataset
+            try:
+                import zarr  # noqa: F401
+            except ImportError:
+                raise ModwormError(
+                    f"{str(p)!r} is a Zarr trace: reading it needs the zarr package (pip "
+                    "install 'modworm[zarr]' or zarr)."
+                ) from None
+        try:
+            if p.suffix == ".zarr":
+                with xr.open_zarr(p, consolidated=False) as ds:
+                    return ds.load()
+            from modworm.engine import load_dataset
 
-        return load_dataset(p)
+            return load_dataset(p)
+        except PermissionError as e:
+            raise StoreError(f"cannot read the trace {str(p)!r} ({_reason(e)}).") from None
+        except Exception as e:  # noqa: BLE001 - whatever the reader says, it is unusable
+            why = _reason(e)
+        d = self._damaged_trace(p, variant_id, why, warn=False)
+        raise StoreError(d.message)
+
+    # ------------------------------------------------------------------ damaged files
+    def _labels(self) -> dict[str, str]:
+        doc, _ = self._read_manifest(quiet=True)
+        if doc is None:
+            return {}
+        return {v.get("id"): v.get("label") for v in doc.get("variants", []) if isinstance(v, dict)}
+
+    def _variant_name(self, variant_id: str) -> str:
+        label = self._labels().get(variant_id)
+        return f"variant {label!r} ({variant_id})" if label else f"variant {variant_id}"
+
+    def _set_aside(self, p: Path, *, keep: bool = False) -> Path:
+        """Move ``p`` (a file or folder of the store) to ``damaged/`` under its relative
+        path (``NAME.1``, ``NAME.2``, … when taken; never over another file) and return
+        where. ``keep``: link (or copy) a file there and leave it in place, for a caller
+        that replaces it atomically. Raises OSError when it cannot."""
+        rel = p.relative_to(self.path)
+        folder = self.damaged_dir / rel.parent
+        folder.mkdir(parents=True, exist_ok=True)
+        for n in range(10_000):
+            dest = folder / (rel.name if n == 0 else f"{rel.name}.{n}")
+            if os.path.lexists(dest):
+                continue
+            if p.is_dir() and not p.is_symlink():
+                if keep:
+                    shutil.copytree(p, dest, symlinks=True)
+                else:
+                    os.rename(p, dest)
+                return dest
+            try:
+                os.link(p, dest, follow_symlinks=False)  # fails on an existing name
+            except FileExistsError:
+                continue
+            except OSError:  # no hard links here: copy, or rename the name checked free
+                if keep:
+                    shutil.copy2(p, dest, follow_symlinks=False)
+                else:
+                    os.rename(p, dest)
+                return dest
+            if not keep:
+                os.unlink(p)
+            _fsync(folder)
+            return dest
+        raise OSError(f"{str(folder)!r} has 10000 files named {rel.name}")
+
+    def _note(self, d: DamagedFile) -> DamagedFile:
+        self.damaged.append(d)
+        if self._warn:
+            log.warning("%s", d.message)
+        return d
+
+    def _damaged_row(self, p: Path, why: str) -> DamagedFile | None:
+        vid = p.stem
+        try:
+            dest = self._set_aside(p)
+            where = f"moved to {str(dest)!r}"
+        except FileNotFoundError:  # another reader moved it (and said so) meanwhile
+            return None
+        except OSError as e:
+            dest, where = None, f"could not be moved aside ({_reason(e)}): left in place, not read"
+        msg = (
+            f"damaged row file {str(p)!r} ({why}) {where}; {self._variant_name(vid)} is "
+            "rerun when its survey resumes (the same command)."
+        )
+        return self._note(DamagedFile(p, dest, "row", why, vid, message=msg))
+
+    def _damaged_trace(self, p: Path, vid: str, why: str, *, warn: bool = True) -> DamagedFile:
+        row = self.row_path(vid)
+        dest = row_dest = None
+        try:
+            dest = self._set_aside(p)
+            where = f"moved to {str(dest)!r}"
+        except OSError as e:
+            where = f"could not be moved aside ({_reason(e)}): left in place"
+        if row.exists():
+            try:
+                row_dest = self._set_aside(row)
+                where += f", and its row {str(row)!r} (intact) to {str(row_dest)!r}"
+            except OSError as e:
+                where += f"; its row {str(row)!r} could not be moved aside ({_reason(e)})"
+        msg = (
+            f"damaged trace {str(p)!r} ({why}) {where}; {self._variant_name(vid)} is rerun "
+            "when its survey resumes (the same command)."
+        )
+        d = DamagedFile(p, dest, "trace", why, vid, row_dest, msg)
+        if warn:
+            return self._note(d)
+        self.damaged.append(d)
+        return d
+
+    def check(self) -> list[DamagedFile]:
+        """Read every row and open every trace (its metadata); move the damaged ones
+        aside (a damaged trace with its row). Returns those found now; :meth:`open`
+        does this when a survey resumes."""
+        n = len(self.damaged)
+        self._read_rows()
+        if self.traces_dir.is_dir():
+            for p in sorted(self.traces_dir.iterdir()):
+                if p.name.startswith(".") or p.suffix not in _TRACE_SUFFIX.values():
+                    continue
+                why = _trace_problem(p)
+                if why is not None:
+                    self._damaged_trace(p, p.stem, why)
+        return self.damaged[n:]
 
     # ------------------------------------------------------------------ manifest
+    def _read_manifest(self, *, quiet: bool = False) -> tuple[dict[str, Any] | None, str | None]:
+        """``(doc, None)``, or ``(None, what is wrong)`` for a missing or damaged manifest.
+        Raises StoreError for a manifest of something else (``quiet``: returns
+        ``(None, None)``)."""
+        p = self.path / MANIFEST
+        if not os.path.lexists(p):
+            return None, "is missing"
+        try:
+            raw = p.read_bytes()
+        except PermissionError as e:
+            if quiet:
+                return None, None
+            raise StoreError(f"cannot read the manifest {str(p)!r} ({_reason(e)}).") from None
+        except OSError as e:
+            return None, f"cannot be read ({_reason(e)})"
+        if not raw.strip():
+            return None, f"is empty ({len(raw)} bytes)"
+        try:
+            doc = json.loads(raw.decode("utf-8"))
+        except UnicodeDecodeError:
+            return None, "is not text (not UTF-8)"
+        except json.JSONDecodeError as e:
+            return None, f"is not valid JSON ({e})"
+        if not isinstance(doc, dict):
+            return None, f"is not a JSON object (a JSON {type(doc).__name__})"
+        if doc.get("format") != FORMAT:
+            if quiet:
+                return None, None
+            raise StoreError(f"{str(p)!r} is not a modworm survey manifest.")
+        needed = {"fingerprint": str, "kind": str, "definition": dict, "variants": list}
+        bad = [k for k, t in needed.items() if not isinstance(doc.get(k), t)]
+        if bad:
+            return None, f"lacks a valid {', '.join(bad)}"
+        return doc, None
+
     @property
     def manifest(self) -> dict[str, Any]:
+        doc, problem = self._read_manifest()
+        if doc is not None:
+            return doc
         p = self.path / MANIFEST
-        if not p.exists():
+        n = len(self._row_paths())
+        if problem == "is missing" and not n:
             raise StoreError(
                 f"{str(self.path)!r} is not a survey store (no {MANIFEST}); make one with "
                 "`modworm survey ... --store DIR`."
             )
-        try:
-            doc = json.loads(p.read_text(encoding="utf-8"))
-        except json.JSONDecodeError as e:
-            raise StoreError(f"the manifest {str(p)!r} is not valid JSON ({e}).") from None
-        if doc.get("format") != FORMAT:
-            raise StoreError(f"{str(p)!r} is not a modworm survey manifest.")
-        return doc
+        cmd = _stored_command(p)
+        was = f" ({cmd})" if cmd else ""
+        kept = f" (the damaged file is kept in {str(self.damaged_dir)!r})" if problem != (
+            "is missing") else ""  # fmt: skip
+        raise StoreError(
+            f"the manifest {str(p)!r} {problem}. Resume the survey with the command that made "
+            f"this store{was}: that rebuilds it from the {n} row file(s) in "
+            f"{str(self.runs_dir)!r}{kept}; or give that survey a new --store folder."
+        )
 
     def write_manifest(self, doc: Mapping[str, Any]) -> None:
         with atomic_path(self.path / MANIFEST) as tmp:
             tmp.write_text(json.dumps(doc, indent=1, sort_keys=False) + "\n", encoding="utf-8")
+            _fsync(tmp)
+
+    def _rebuild_manifest(self, new: dict[str, Any], survey, problem: str) -> dict[str, Any]:
+        """The manifest of ``survey`` for a store whose manifest is damaged or missing,
+        if every row is one of its variants; the damaged one is kept in ``damaged/``."""
+        p = self.path / MANIFEST
+        rows = self.rows()
+        try:
+            ids = {v.id for v in survey.plan(rows)}
+        except Exception:  # noqa: BLE001 - rows another survey made: judged by the fixed ones
+            ids = {v.id for v in survey.variants}
+        foreign = sorted(set(rows) - ids)
+        if foreign:
+            cmd = _stored_command(p)
+            was = f" ({cmd})" if cmd else ""
+            raise StoreError(
+                f"the manifest {str(p)!r} {problem}, and {len(foreign)} of the {len(rows)} "
+                f"rows in {str(self.runs_dir)!r} are not variants of this survey (e.g. "
+                f"{foreign[0]}.parquet), so it cannot be rebuilt safely. Re-run the command "
+                f"that made this store{was}, or give this survey a new --store folder; the "
+                "manifest is left as it is."
+            )
+        doc = dict(new)
+        kept = None
+        if os.path.lexists(p):
+            try:
+                kept = self._set_aside(p, keep=True)  # replaced atomically below
+            except OSError as e:
+                raise StoreError(
+                    f"the manifest {str(p)!r} {problem}, and it could not be moved aside to "
+                    f"{str(self.damaged_dir)!r} ({_reason(e)}); move it away yourself and "
+                    "resume the survey to rebuild it."
+                ) from None
+        doc["rebuilt"] = {
+            "at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "why": f"the manifest {problem}",
+            "damaged_manifest": str(kept.relative_to(self.path)) if kept else None,
+            "rows": len(rows),
+        }
+        where = f"moved to {str(kept)!r}" if kept else "gone"
+        msg = (
+            f"damaged manifest {str(p)!r} ({problem.removeprefix('is ')}) {where}; rebuilt "
+            f"from this survey and the {len(rows)} row(s) in {str(self.runs_dir)!r}, all of "
+            "them its variants."
+        )
+        if kept is not None:
+            self._note(DamagedFile(p, kept, "manifest", problem, message=msg))
+        elif self._warn:
+            log.warning("%s", msg)
+        return doc
 
     @classmethod
     def open(cls, path: str | os.PathLike, survey, *, command: str = "") -> ResultStore:
         """Start a survey in ``path`` (created if needed) or resume it there.
 
+        Resuming reads every row and opens every trace, moving damaged ones aside
+        (:meth:`check`), and rebuilds a damaged or missing manifest when every row is
+        a variant of ``survey``.
+
         Raises
         ------
         StoreError
             ``path`` holds another survey (its fingerprint differs: another command or
-            base spec), or another process is writing to it.
+            base spec), or another process is writing to it, or its manifest is damaged
+            and rows of another survey are there.
         """
         from modworm import __version__
 
@@ -198,7 +589,7 @@ class ResultStore:
         p = store.path
         if p.exists() and not p.is_dir():
             raise StoreError(f"--store {str(p)!r} is a file; give a folder.")
-        fresh = not (p / MANIFEST).exists()
+        fresh = not os.path.lexists(p / MANIFEST) and not store._row_paths()
         if fresh and p.exists() and any(p.iterdir()):
             raise StoreError(
                 f"--store {str(p)!r} is a folder with other files and no {MANIFEST}; give an "
@@ -207,25 +598,27 @@ class ResultStore:
         p.mkdir(parents=True, exist_ok=True)
         store._lock()
         try:
-            if not fresh:
-                doc = store.manifest
-                if doc.get("fingerprint") != survey.fingerprint:
-                    raise StoreError(_refusal(p, doc, survey, command))
-            else:
-                doc = {
-                    "format": FORMAT,
-                    "format_version": FORMAT_VERSION,
-                    "kind": survey.kind,
-                    "name": survey.name,
-                    "fingerprint": survey.fingerprint,
-                    "command": command,
-                    "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-                    "modworm_version": __version__,
-                    "definition": survey.definition,
-                    "variants": [],
-                }
+            new = {
+                "format": FORMAT,
+                "format_version": FORMAT_VERSION,
+                "kind": survey.kind,
+                "name": survey.name,
+                "fingerprint": survey.fingerprint,
+                "command": command,
+                "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+                "modworm_version": __version__,
+                "definition": survey.definition,
+                "variants": [],
+            }
+            doc, problem = (new, None) if fresh else store._read_manifest()
+            if doc is not None and doc.get("fingerprint") != survey.fingerprint:
+                raise StoreError(_refusal(p, doc, survey, command))
             store.runs_dir.mkdir(exist_ok=True)
             store._clean()
+            if not fresh:
+                store.check()
+            if doc is None:
+                doc = store._rebuild_manifest(new, survey, problem)
             doc["resumed"] = doc.get("resumed", -1) + 1
             store.write_manifest(doc)
         except BaseException:
@@ -281,11 +674,39 @@ class ResultStore:
                             f.unlink()
 
     # ------------------------------------------------------------------ rows
-    def done_ids(self) -> set[str]:
-        """Ids of the variants with a row (finished, ok or failed)."""
+    def _row_paths(self) -> list[Path]:
         if not self.runs_dir.is_dir():
-            return set()
-        return {p.stem for p in self.runs_dir.glob("*.parquet") if not p.name.startswith(".")}
+            return []
+        return sorted(p for p in self.runs_dir.glob("*.parquet") if not p.name.startswith("."))
+
+    def _read_rows(self) -> list[tuple[str, Any]]:
+        """``[(variant_id, one-row pyarrow.Table)]`` of the readable row files; damaged
+        ones are moved aside (and listed in :attr:`damaged`)."""
+        import pyarrow.parquet as pq
+
+        out = []
+        for p in self._row_paths():
+            try:
+                if p.stat().st_size == 0:
+                    why = "empty (0 bytes)"
+                else:
+                    t = pq.read_table(p)
+                    why = _row_problem(t, p.stem)
+            except FileNotFoundError:  # moved aside by another reader meanwhile
+                continue
+            except PermissionError as e:
+                raise StoreError(f"cannot read the row file {str(p)!r} ({_reason(e)}).") from None
+            except Exception as e:  # noqa: BLE001 - whatever pyarrow says, it is unusable
+                why = _reason(e)
+            if why is not None:
+                self._damaged_row(p, why)
+            else:
+                out.append((p.stem, t))
+        return out
+
+    def done_ids(self) -> set[str]:
+        """Ids of the variants with a (readable) row (finished, ok or failed)."""
+        return {vid for vid, _ in self._read_rows()}
 
     def write(
         self, row: Mapping[str, Any], dataset=None, *, traces_format: str = "netcdf"
@@ -294,7 +715,8 @@ class ResultStore:
 
         ``traces_format``: ``"netcdf"`` (one ``.nc`` file) or ``"zarr"`` (a ``.zarr``
         folder, written under a temporary name and renamed into place). A variant that
-        already has a row is refused (it never gets two).
+        already has a row is refused (it never gets two). The traces and the row reach
+        the disk (``fsync``) before the row's name, so a crash leaves no empty row.
         """
         import pyarrow.parquet as pq
 
@@ -313,8 +735,12 @@ class ResultStore:
                 from modworm.engine import save_dataset
 
                 save_dataset(dataset, target)
+                _fsync(target)
+            _fsync(self.traces_dir)
         with atomic_path(final) as tmp:
             pq.write_table(_row_table(row), tmp)
+            _fsync(tmp)
+        _fsync(self.runs_dir)
         return final
 
     def rows(self) -> dict[str, dict[str, Any]]:
@@ -324,19 +750,29 @@ class ResultStore:
 
     def table(self):
         """All rows as one ``pyarrow.Table`` (None when there is none), in the manifest's
-        variant order."""
+        variant order (without a readable manifest: the control first). Damaged row
+        files are moved aside (:attr:`damaged`) and left out."""
         import pyarrow as pa
-        import pyarrow.parquet as pq
 
-        paths = sorted(self.runs_dir.glob("*.parquet")) if self.runs_dir.is_dir() else []
-        paths = [p for p in paths if not p.name.startswith(".")]
-        if not paths:
+        items = self._read_rows()
+        if not items:
             return None
-        order = {}
-        with contextlib.suppress(StoreError):
-            order = {v["id"]: i for i, v in enumerate(self.manifest.get("variants", []))}
-        paths.sort(key=lambda p: (order.get(p.stem, len(order)), p.stem))
-        return pa.concat_tables([pq.read_table(p) for p in paths], promote_options="default")
+        doc, _ = self._read_manifest(quiet=True)
+        order = {v.get("id"): i for i, v in enumerate((doc or {}).get("variants", []))}
+
+        def key(item):
+            vid, t = item
+            control = t.column("kind")[0].as_py() == "control"
+            return (order.get(vid, len(order)), not control, vid)
+
+        items.sort(key=key)
+        try:
+            # permissive: a grid's int and float values of one key become float
+            return pa.concat_tables([t for _, t in items], promote_options="permissive")
+        except pa.ArrowException as e:
+            raise StoreError(
+                f"the rows in {str(self.runs_dir)!r} do not make one table ({_reason(e)})."
+            ) from None
 
     def iter_rows(self) -> Iterator[dict[str, Any]]:
         yield from self.rows().values()
