@@ -13,6 +13,8 @@ __all__ = [
     "ModwormError",
     "ModwormInternalError",
     "SimulationBlowUpError",
+    "SimulationInterrupted",
+    "Terminated",
     "UnknownNameError",
     "closest_names",
     "name_hint",
@@ -60,6 +62,41 @@ class SimulationBlowUpError(ModwormError):
         self.where = where
         self.partial = partial
         self.saved_to = saved_to
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, turned into an exception by the command line's handler so that a run
+    stops between two chunks as on Ctrl-C (and the command exits with 143)."""
+
+
+class SimulationInterrupted(KeyboardInterrupt):
+    """A run stopped by Ctrl-C (SIGINT) or SIGTERM; what was computed is kept.
+
+    A ``KeyboardInterrupt``, so code that stops on Ctrl-C still stops.
+
+    Attributes
+    ----------
+    time_s:
+        Simulated time (s) of the last kept grid step.
+    partial:
+        The result up to that time (an ``xarray.Dataset``; ``attrs['status']`` says
+        ``"interrupted …"``).
+    saved_to:
+        Path where the partial result was saved, if any.
+    signal_name:
+        ``"SIGINT"`` or ``"SIGTERM"``.
+    """
+
+    def __init__(self, message: str, *, time_s: float, partial=None, saved_to=None,
+                 signal_name: str = "SIGINT"):  # fmt: skip
+        super().__init__(message)
+        self.time_s = time_s
+        self.partial = partial
+        self.saved_to = saved_to
+        self.signal_name = signal_name
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""
 
 
 def closest_names(name: str, valid: Iterable[str], n: int = 5) -> list[str]:

@@ -40,7 +40,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from modworm._errors import ModwormError, SimulationBlowUpError
-from modworm._jax import ensure_x64
+from modworm._jax import ensure_x64, single_threaded_blas
 
 __all__ = [
     "DEFAULT_MEMORY_BUDGET_BYTES",
@@ -357,6 +357,7 @@ def _rows_per_variant(a, N: int, width: int, name: str, fix: str) -> np.ndarray:
 
 
 # ------------------------------------------------------------------------------ driver
+@single_threaded_blas
 def simulate_batch(
     models: Sequence,
     *,

@@ -13,7 +13,7 @@ import numpy as np
 import xarray as xr
 
 from modworm._errors import ModwormError, SimulationBlowUpError
-from modworm._jax import ensure_x64
+from modworm._jax import ensure_x64, single_threaded_blas
 from modworm.engine.closed_loop import _BODY_LABELS, _check_rows, _default_body_integrator
 
 if TYPE_CHECKING:
@@ -31,6 +31,7 @@ def _body_scan(bint, bstate, y0, forces, dt_s):
     return jax.lax.scan(step, y0, forces)[1]
 
 
+@single_threaded_blas
 def simulate_body(
     body,
     forces: np.ndarray,

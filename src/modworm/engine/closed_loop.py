@@ -19,7 +19,7 @@ import numpy as np
 import xarray as xr
 
 from modworm._errors import ModwormError
-from modworm._jax import ensure_x64
+from modworm._jax import ensure_x64, single_threaded_blas
 
 if TYPE_CHECKING:
     from modworm.model import WormModel
@@ -50,6 +50,7 @@ def _check_rows(a, shape, what):
     return a
 
 
+@single_threaded_blas
 def simulate_model(
     model: WormModel,
     *,
@@ -69,6 +70,7 @@ def simulate_model(
     progress: Callable[[float, float], None] | None = None,
     blowup_path: str | Path | None = None,
     throw: bool = True,
+    save_every: int = 1,
 ) -> xr.Dataset:
     """Simulate the closed loop (MODEL.md §6) and return one Dataset.
 
@@ -97,18 +99,26 @@ def simulate_model(
     neural_integrator, body_integrator:
         Defaults: :class:`~modworm.engine.CrankNicolsonStaggered` and the body package's
         default (see ``docs/body.md``).
-    progress, blowup_path, throw:
-        As :func:`modworm.engine.simulate_neural`.
+    progress, blowup_path, throw, save_every:
+        As :func:`modworm.engine.simulate_neural` (a Ctrl-C keeps the chunks done, saves
+        them to ``blowup_path`` and raises :class:`~modworm._errors.SimulationInterrupted`;
+        the smoothed midline is smoothed over the saved steps).
     """
     ensure_x64()
     from modworm.body import initial_state
-    from modworm.engine._chunks import report_blowup, run_with_startup
+    from modworm.engine._chunks import (
+        Interrupted,
+        report_blowup,
+        report_interrupt,
+        run_with_startup,
+    )
     from modworm.engine._grid import (
         check_finite_array,
         initial_neural_state,
         stimulus_grid,
         time_grid,
     )
+    from modworm.engine._memory import check_memory, check_save_every
     from modworm.engine.loop import loop_chunk
     from modworm.engine.neural_integrator import CrankNicolsonStaggered
     from modworm.engine.simulate import STARTUP_S, _init_neural, _two_phases
@@ -116,16 +126,19 @@ def simulate_model(
 
     system = model.nervous_system
     n = system.n
+    save_every = check_save_every(save_every)
+    check_memory(duration_s, dt_s, n, kind="closed-loop", save_every=save_every)
     t = time_grid(duration_s, dt_s)
     T = len(t)
     I = stimulus_grid(stimulus, system.neurons, t)
+    # no (T, n) grid of zeros when nothing is superposed: the chunks get zero rows
     VE = (
-        np.zeros((T, n))
+        None
         if external_voltage_mV is None
         else _check_rows(external_voltage_mV, (T, n), "external_voltage_mV")
     )
     F = (
-        np.zeros((T, 48))
+        None
         if external_forces is None
         else _check_rows(external_forces, (T, 48), "external_forces")
     )
@@ -161,7 +174,9 @@ def simulate_model(
     def rows(start, length):
         # host-side slicing: one transfer per chunk instead of device gathers
         idx = np.minimum(np.arange(start, start + length + 1), T - 1)
-        return jnp.asarray(I[idx]), jnp.asarray(VE[idx[:-1]]), jnp.asarray(F[idx[:-1]])
+        VE_rows = np.zeros((length, n)) if VE is None else VE[idx[:-1]]
+        F_rows = np.zeros((length, 48)) if F is None else F[idx[:-1]]
+        return jnp.asarray(I[idx]), jnp.asarray(VE_rows), jnp.asarray(F_rows)
 
     def chunk_with(integ_ops):
         def chunk(carry, start, length):
@@ -211,6 +226,8 @@ def simulate_model(
         chunk_len=chunk_len,
         dt_s=dt_s,
         progress=progress,
+        save_every=save_every,
+        lagged=frozenset({"muscle_force", "V_E"}),  # rows at the start of each step
     )
     wall = time.perf_counter() - t_start
     ds, where, time_s = _loop_dataset(
@@ -229,9 +246,14 @@ def simulate_model(
         integrators=(nint, bint),
         fb_steps=fb_steps,
         wall_s=wall,
+        save_every=save_every,
         # Vth at t = 0 from the run's operators, in NumPy (no solve compiled after the run)
         Vth0_run=np.asarray(ops.Vth_base) + np.asarray(ops.R_inv) @ I[0],
     )
+    if failure is not None and isinstance(failure[1], Interrupted):
+        report_interrupt(
+            ds, failure=failure, dt_s=dt_s, total_s=duration_s, blowup_path=blowup_path
+        )
     if failure is not None:
         report_blowup(
             ds,
@@ -277,7 +299,9 @@ def _loop_dataset(
     fb_steps,
     wall_s,
     Vth0_run,
+    save_every=1,
 ):
+    from modworm.engine._chunks import Interrupted, interrupt_status
     from modworm.engine.result import neural_dataset
 
     system = model.nervous_system
@@ -287,7 +311,8 @@ def _loop_dataset(
     Vth0 = Vth0_run
     Vth = np.concatenate([Vth0[None], arrays["Vth"]])
     where, time_s = "", float("nan")
-    if failure is not None:
+    interrupted = failure is not None and isinstance(failure[1], Interrupted)
+    if failure is not None and not interrupted:
         row, label = failure
         var, _, col = label.partition("[")
         col = int(col.rstrip("]")) if col else -1
@@ -310,11 +335,15 @@ def _loop_dataset(
         "feedback_steps": {"start_step": fb_steps[0], "delay_steps": fb_steps[1]},
         "duration_s": duration_s,
         "dt_s": dt_s,
+        "save_every": save_every,
         "seed": seed,
     }
     status = "success" if failure is None else f"blew up at t = {time_s:.4f} s in {where}"
+    if interrupted:
+        status = interrupt_status(failure, dt_s)
+    t_saved, I_saved = t[::save_every][:T_done], I[::save_every][:T_done]
     ds = neural_dataset(
-        t[:T_done], system.neurons, V, s, Vth, I_ext=I[:T_done], config=config, status=status
+        t_saved, system.neurons, V, s, Vth, I_ext=I_saved, config=config, status=status
     )
     ds.attrs["title"] = "modworm closed-loop simulation"
     ds.attrs["wall_s"] = wall_s

@@ -33,7 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from modworm._errors import ModwormError
-from modworm._jax import ensure_x64
+from modworm._jax import ensure_x64, single_threaded_blas
 
 __all__ = ["Rollout", "closed_loop_rollout", "tight_integrator"]
 
@@ -139,6 +139,7 @@ class Rollout:
         return jnp.concatenate([y0[None], *pieces], axis=0)
 
 
+@single_threaded_blas
 def closed_loop_rollout(
     *,
     duration_s: float,

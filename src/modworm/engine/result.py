@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import json
+import os
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -89,6 +90,34 @@ def save_dataset(ds: xr.Dataset, path: str | Path) -> Path:
     with atomic_path(path) as tmp:
         ds.to_netcdf(tmp, engine="h5netcdf")
     return path
+
+
+def save_with_fallback(ds: xr.Dataset, path: str | Path) -> tuple[Path, str | None]:
+    """Write a result to ``path``; if that fails, to the same name in the working
+    directory, then in the temporary folder, so that a computed result is never lost.
+
+    Returns ``(where it was written, why path failed or None)``; raises ``OSError`` only
+    when every place failed.
+    """
+    import tempfile
+
+    path = Path(path)
+    try:
+        return save_dataset(ds, path), None
+    except OSError as e:
+        why = f"{type(e).__name__}: {e.strerror or e}"
+        last: OSError = e
+    for folder in (Path.cwd(), Path(tempfile.gettempdir())):
+        alt = folder / path.name
+        if alt.resolve() == path.resolve():
+            continue
+        if alt.exists():
+            alt = folder / f"{path.stem}.{os.getpid()}{path.suffix}"
+        try:
+            return save_dataset(ds, alt), why
+        except OSError as e:
+            last = e
+    raise last
 
 
 def load_dataset(path: str | Path) -> xr.Dataset:

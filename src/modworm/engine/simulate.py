@@ -13,9 +13,16 @@ import numpy as np
 import xarray as xr
 
 from modworm._errors import ModwormError
-from modworm._jax import ensure_x64
-from modworm.engine._chunks import report_blowup, run_with_startup
+from modworm._jax import ensure_x64, single_threaded_blas
+from modworm.engine._chunks import (
+    Interrupted,
+    interrupt_status,
+    report_blowup,
+    report_interrupt,
+    run_with_startup,
+)
 from modworm.engine._grid import check_finite_array, initial_neural_state, stimulus_grid, time_grid
+from modworm.engine._memory import check_memory, check_save_every
 from modworm.engine.loop import _masked_scan
 from modworm.engine.neural_integrator import CrankNicolsonStaggered
 from modworm.engine.result import neural_dataset
@@ -166,6 +173,7 @@ def _two_phases(integrator, system, dt_s, n_frames, startup_s, chunk_s) -> _Phas
     return _Phases(integ, ops, fops, n_startup, fine_substeps, chunk_len)
 
 
+@single_threaded_blas
 def simulate_neural(
     system,
     *,
@@ -182,6 +190,7 @@ def simulate_neural(
     blowup_path: str | Path | None = None,
     throw: bool = True,
     save_gates: bool = False,
+    save_every: int = 1,
 ) -> xr.Dataset:
     """Simulate the nervous system and return ``V``, ``s``, ``Vth`` on the time grid.
 
@@ -214,8 +223,18 @@ def simulate_neural(
         For a system with channels (:meth:`~modworm.neural.NervousSystem.with_channels`):
         also return their gates, variable ``gates`` (dims ``time``, ``gate``; labels
         ``neuron.Channel.gate``). Their initial values are the steady state at ``V0``.
+    save_every:
+        Keep every k-th grid step in the result (times ``0, k·dt, 2k·dt, …``); the run
+        itself still steps at ``dt_s``. For long runs whose outputs would not fit in
+        memory (docs/engine.md, "Memory").
+
+    A Ctrl-C (``KeyboardInterrupt``) stops the run after the current chunk: the result
+    so far is saved to ``blowup_path`` (if given) and
+    :class:`~modworm._errors.SimulationInterrupted` is raised with it.
     """
     ensure_x64()
+    save_every = check_save_every(save_every)
+    check_memory(duration_s, dt_s, system.n, kind="neural", save_every=save_every)
     # default: h = dt/2, finer for channel neurons (CrankNicolsonStaggered.for_system)
     integrator = integrator or CrankNicolsonStaggered().for_system(system, dt_s)
     t = time_grid(duration_s, dt_s)
@@ -267,8 +286,10 @@ def simulate_neural(
         dt_s=dt_s,
         progress=progress,
         first={**first, "Vth": Vth0[None]},  # joined once
+        save_every=save_every,
     )
     T_done = arrays["V"].shape[0]
+    t_saved, I_saved = t[::save_every], I[::save_every]
     config = {
         "kind": "neural",
         "system": system.config,
@@ -281,10 +302,14 @@ def simulate_neural(
         },
         "duration_s": duration_s,
         "dt_s": dt_s,
+        "save_every": save_every,
         "seed": seed,
     }
     status = "success"
-    if failure is not None:
+    interrupted = failure is not None and isinstance(failure[1], Interrupted)
+    if interrupted:
+        status = interrupt_status(failure, dt_s)
+    elif failure is not None:
         row, label = failure
         var, _, col = label.partition("[")
         where = label
@@ -293,12 +318,12 @@ def simulate_neural(
         time_s = float(t[min(row + 1, T - 1)])
         status = f"blew up at t = {time_s:.4f} s in {where}"
     ds = neural_dataset(
-        t[:T_done],
+        t_saved[:T_done],
         system.neurons,
         arrays["V"],
         arrays["s"],
         arrays["Vth"],
-        I_ext=I[:T_done],
+        I_ext=I_saved[:T_done],
         config=config,
         status=status,
     )
@@ -308,6 +333,10 @@ def simulate_neural(
             dims=("time", "gate"),
             coords={"gate": system.gate_labels()},
             attrs={"units": "1", "long_name": "channel gates (CHANNELS.md)"},
+        )
+    if interrupted:
+        report_interrupt(
+            ds, failure=failure, dt_s=dt_s, total_s=duration_s, blowup_path=blowup_path
         )
     if failure is not None:
         report_blowup(

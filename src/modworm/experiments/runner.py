@@ -18,7 +18,7 @@ from modworm._errors import ModwormError
 from modworm.experiments._validate import SpecError
 from modworm.experiments.spec import RunSpec
 
-__all__ = ["load_spec", "rerun", "run", "spec_of", "summary"]
+__all__ = ["OutputWriteError", "load_spec", "rerun", "run", "spec_of", "summary"]
 
 log = logging.getLogger(__name__)
 
@@ -59,6 +59,18 @@ def run(
         A bad spec (the message names the key).
     SimulationBlowUpError
         The run blew up; the partial result is saved next to ``output.file``.
+    SimulationInterrupted
+        Ctrl-C (or SIGTERM, on the command line) stopped the run; the partial result,
+        marked ``status = "interrupted …"``, is saved next to ``output.file``
+        (``NAME.partial.nc``).
+    OutputWriteError
+        An output could not be written at the end although its folder was checked
+        before the run; the result was saved in the working directory instead (the
+        message and ``saved_to`` say where; ``result`` holds it).
+
+    Every output path is checked before anything is built or simulated (its folder
+    exists and can be written, it is not a folder), and the run's memory is estimated
+    before its grid is allocated (:func:`modworm.engine.simulate_neural`).
     """
     from modworm.engine import inverse_integration, simulate_model, simulate_neural
     from modworm.experiments.build import build
@@ -79,6 +91,7 @@ def run(
     model, stimulus, initial = build(r)
     if transform is not None:
         model = transform(model)
+    every = r.output.save_every or 1
     common = dict(
         duration_s=r.duration_s,
         dt_s=r.dt_s,
@@ -86,11 +99,28 @@ def run(
         seed=r.seeds[0],
         progress=progress,
         blowup_path=_blowup_path(out) if (out is not None and write) else None,
+        save_every=every,
     )
     if r.kind == "neural":
         ds = simulate_neural(model, **common, **initial)
     elif r.kind == "closed-loop":
         ds = simulate_model(model, **common, **initial)
+    elif r.inverse.on == "body":  # the body alone: no chunks, decimated afterwards
+        inv = r.inverse
+        ds = inverse_integration(
+            model,
+            direction=inv.direction,
+            period_s=inv.period_s,
+            wavelength_body=inv.wavelength_body,
+            amplitude=inv.amplitude,
+            turn_bias=inv.turn_bias,
+            on="body",
+            duration_s=r.duration_s,
+            dt_s=r.dt_s,
+            **initial,
+        )
+        if every > 1:
+            ds = ds.isel(time=slice(None, None, every))
     else:
         inv = r.inverse
         ds = inverse_integration(
@@ -116,32 +146,81 @@ def run(
 
 
 def _check_folders(r: RunSpec) -> None:
+    """Every output of ``r`` can be written (checked before the run, by a probe file)."""
+    from modworm.experiments._outputs import check_output_path
+
     paths = [("output.file", r.output.file), ("output.video", r.output.video)]
     paths += [(f"output.plots.{k}", v) for k, v in r.output.plots]
+    seen: dict[Path, str] = {}
     for key, p in paths:
         if p is None:
             continue
-        folder = Path(p).parent
-        if not (folder if str(folder) else Path(".")).exists():
+        try:
+            check_output_path(p, what=f"spec key `{key}`")
+        except ModwormError as e:
+            raise SpecError(key, str(e)) from None
+        same = seen.get(Path(p).resolve())
+        if same is not None:
             raise SpecError(
-                key, f"spec key `{key}`: the folder of {p!r} does not exist; create it first."
+                key, f"spec keys `{same}` and `{key}` name the same file {p!r}; give each its own."
             )
+        seen[Path(p).resolve()] = key
 
 
 def _blowup_path(out: Path) -> Path:
     return out.with_name(out.stem + ".partial" + out.suffix)
 
 
-def _write_outputs(ds: xr.Dataset, r: RunSpec, frame_progress) -> None:
-    from modworm.engine import save_dataset
+class OutputWriteError(ModwormError):
+    """An output could not be written after the run; the result was kept elsewhere.
 
+    Attributes
+    ----------
+    result:
+        The run's result (an ``xarray.Dataset``).
+    saved_to:
+        Where the result file was written (the asked path, or the fallback), or ``None``
+        when no result file was asked for.
+    """
+
+    def __init__(self, message: str, *, result, saved_to):
+        super().__init__(message)
+        self.result = result
+        self.saved_to = saved_to
+
+
+def _write_outputs(ds: xr.Dataset, r: RunSpec, frame_progress) -> None:
+    from modworm.engine.result import save_with_fallback
+
+    saved = None
     if r.output.file:
-        save_dataset(ds, r.output.file)
-        log.info("wrote %s", r.output.file)
+        try:
+            saved, why = save_with_fallback(ds, r.output.file)
+        except OSError as e:
+            raise OutputWriteError(
+                f"the run finished but its result could not be written to "
+                f"{r.output.file!r}, the working directory or the temporary folder ({e}); "
+                "free some disk space or choose another --out.",
+                result=ds,
+                saved_to=None,
+            ) from None
+        if why is not None:
+            raise OutputWriteError(
+                f"the run finished but {r.output.file!r} could not be written ({why}); "
+                f"the result was saved to {str(saved)!r} instead. Video and plots were not "
+                f"made: make them from that file (modworm animate / modworm plot).",
+                result=ds,
+                saved_to=saved,
+            )
+        log.info("wrote %s", saved)
+    failed = []
     if r.output.video:
         from modworm.plot import animate
 
-        animate(ds, r.output.video, progress=frame_progress)
+        try:
+            animate(ds, r.output.video, progress=frame_progress)
+        except (OSError, RuntimeError) as e:
+            failed.append(f"the video {r.output.video!r} ({type(e).__name__}: {e})")
     if r.output.plots:
         from modworm import plot
 
@@ -153,7 +232,22 @@ def _write_outputs(ds: xr.Dataset, r: RunSpec, frame_progress) -> None:
             "filmstrip": plot.filmstrip,
         }
         for kind, path in r.output.plots:
-            fns[kind](ds, path)
+            try:
+                fns[kind](ds, path)
+            except OSError as e:
+                failed.append(f"the {kind} plot {path!r} ({type(e).__name__}: {e})")
+    if failed:
+        where = (
+            f"the result is in {str(saved)!r}: make them again from it "
+            "(modworm animate / modworm plot)"
+            if saved
+            else "give --out to keep the result"
+        )
+        raise OutputWriteError(
+            "the run finished but " + " and ".join(failed) + f" could not be written; {where}.",
+            result=ds,
+            saved_to=saved,
+        )
 
 
 def spec_of(result: xr.Dataset | str | Path) -> RunSpec:

@@ -32,6 +32,7 @@ from modworm._errors import ModwormError
 from modworm.data._sources import CONNECTOMES, DEFAULT_CONNECTOME
 from modworm.experiments._validate import (
     BASE_DIR,
+    SEED_LIMIT,
     Bool,
     ChannelParameters,
     Choice,
@@ -664,6 +665,8 @@ class OutputSpec(Section):
     plots: tuple[tuple[str, str], ...] = spec_field(
         PathTable(_PLOTS, (".png", ".pdf", ".svg")), default=()
     )
+    #: keep every k-th grid step in the result (default 1: all); the run still steps at dt
+    save_every: int | None = spec_field(Integer(minimum=1))
 
     def to_dict(self) -> dict:
         d = super().to_dict()
@@ -747,7 +750,9 @@ class RunSpec(Section):
     kind: str | None = spec_field(Choice(KINDS, aliases={"closed_loop": "closed-loop"}))
     duration_s: float | None = spec_field(Number("s", minimum=0.0, exclusive=True, example="14.0"))
     dt_s: float | None = spec_field(Number("s", minimum=0.0, exclusive=True, example="0.01"))
-    seeds: tuple[int, ...] | None = spec_field(Integers(minimum=0))
+    seeds: tuple[int, ...] | None = spec_field(
+        Integers(minimum=0, below=SEED_LIMIT, below_text="2**63")  # TOML integers: 64-bit
+    )
     meta: MetaSpec = spec_field(MetaSpec, default=MetaSpec())
     model: ModelSpec = spec_field(ModelSpec, default=ModelSpec())
     stimulus: tuple[_Protocol, ...] = spec_field(("list", _protocol), default=())
