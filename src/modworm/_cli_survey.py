@@ -217,7 +217,9 @@ def _survey(args):
 
 
 def _raise_interrupt(signum, frame):
-    raise KeyboardInterrupt
+    from modworm._errors import Terminated
+
+    raise Terminated  # a KeyboardInterrupt: the command exits 143, the rows kept
 
 
 def cmd_survey(args) -> int:

@@ -57,8 +57,8 @@ def test_sigterm_mid_survey_then_resume_gives_one_row_per_variant(tmp_path, jax_
     assert p.poll() is None, f"the survey ended before it could be stopped: {p.communicate()}"
     p.send_signal(signal.SIGTERM)
     out, err = p.communicate(timeout=120)
-    assert p.returncode == 130, err.decode()
-    assert b"interrupted" in err
+    assert p.returncode == 143, err.decode()  # 128 + SIGTERM
+    assert b"terminated (SIGTERM)" in err
     before = {f.name: f.read_bytes() for f in runs.glob("*.parquet")}
     assert 2 <= len(before) < 7, "it must have stopped mid-way (7 variants)"
     assert not list(runs.glob(".*.part"))
@@ -96,17 +96,30 @@ def _survey() -> Survey:
     return Survey("ablation", "test", {"kind": "test", "base_spec": base.to_toml()}, variants)
 
 
+#: The thread counts of the BLAS libraries (OpenBLAS reads its variable when it loads).
+_BLAS_THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
+
+
 @pytest.fixture(scope="module")
 def serial_rows(tmp_path_factory):
+    # BLAS/LAPACK on one thread, as in the workers of both backends below, so that these
+    # comparisons are about the backends only, bit for bit (why the thread count changes
+    # the bits: test_dask_local_cluster_equals_serial). jaxlib's CPU LAPACK kernels call
+    # SciPy's OpenBLAS, which loads with scipy.linalg; threadpoolctl only limits libraries
+    # already loaded, so load it first.
+    import scipy.linalg  # noqa: F401
+    from threadpoolctl import threadpool_limits
+
     store = tmp_path_factory.mktemp("serial") / "st"
-    report = run_survey(_survey(), store, backend=LocalBackend())
+    with threadpool_limits(limits=1, user_api="blas"):
+        report = run_survey(_survey(), store, backend=LocalBackend())
     assert (report.ran, report.failed) == (3, 0)
     rows = ResultStore(store).rows()
     assert len(rows) == 3
     return store, rows
 
 
-def _same_metrics(a: dict, b: dict, rel: float = 1e-12) -> None:
+def _same_metrics(a: dict, b: dict, rel: float = 0.0) -> None:
     assert a.keys() == b.keys()
     for vid, ra in a.items():
         rb = b[vid]
@@ -122,8 +135,10 @@ def test_noise_and_ablation_change_the_run(serial_rows):
     assert len(set(speed.values())) == 3, speed
 
 
-def test_process_pool_equals_serial(serial_rows, tmp_path, jax_cache):
+def test_process_pool_equals_serial(serial_rows, tmp_path, jax_cache, monkeypatch):
     _, rows = serial_rows
+    for var in _BLAS_THREAD_VARS:  # the spawned workers load their BLAS on one thread
+        monkeypatch.setenv(var, "1")
     report = run_survey(_survey(), tmp_path / "pool", backend=ProcessPoolBackend(2),
                         jax_cache=jax_cache)  # fmt: skip
     assert (report.ran, report.failed) == (3, 0)
@@ -132,11 +147,13 @@ def test_process_pool_equals_serial(serial_rows, tmp_path, jax_cache):
     _same_metrics(rows, pool)
 
 
-def test_dask_local_cluster_equals_serial(serial_rows, tmp_path, jax_cache):
+def test_dask_local_cluster_equals_serial(serial_rows, tmp_path, jax_cache, monkeypatch):
     distributed = pytest.importorskip("distributed", reason="pip install 'modworm[cluster]'")
     from modworm.experiments import DaskBackend
 
     _, rows = serial_rows
+    for var in _BLAS_THREAD_VARS:  # what the nanny sets in its workers (and leaves here)
+        monkeypatch.setenv(var, "1")
     with distributed.LocalCluster(
         n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
     ) as cluster, distributed.Client(cluster) as client:  # fmt: skip
@@ -145,10 +162,21 @@ def test_dask_local_cluster_equals_serial(serial_rows, tmp_path, jax_cache):
     assert (report.ran, report.failed) == (3, 0)
     got = ResultStore(tmp_path / "dask").rows()
     assert {r["backend"] for r in got.values()} == {"dask"}
-    # Dask's nanny starts workers with OMP/MKL/OPENBLAS_NUM_THREADS=1; the BLAS thread
-    # count changes the last bits of the model's set-up (measured: 1.3e-11 relative in
-    # the mean speed of a 1 s run), so the same metrics to 1e-9, not bit for bit
-    _same_metrics(rows, got, rel=1e-9)
+    # Bit for bit. Serial and cluster rows used to differ (2.3e-9 relative in AVA's mean
+    # speed with numpy 2.4.6 / jax 0.10.2 on 2 cores, 1.3e-11 before) through the BLAS
+    # thread count alone: Dask's nanny starts its workers with OMP/MKL/OPENBLAS_NUM_THREADS
+    # =1 (distributed.nanny.pre-spawn-environ), the serial run used OpenBLAS's default of
+    # one thread per core, and jaxlib's CPU LAPACK kernels (the engine's inverse, solve and
+    # Cholesky) call SciPy's OpenBLAS, whose blocked reductions are ordered by thread
+    # count. The 1 s loop amplifies such last-bit differences far beyond a bound derived
+    # from float64 rounding (relative weight perturbations of 1e-15..1e-12 move the
+    # control's mean speed by 1e-12..1e-10, x100..x2500; the AVA ablation is more
+    # sensitive still), so no tolerance is derived: the cause is removed instead, one BLAS
+    # thread on both sides (serial_rows). Measured: then serial and cluster rows are equal
+    # bit for bit (3 variants, 4 metrics). The package is to run its BLAS on one thread in
+    # every process itself (issue 15 §2: OPENBLAS_NUM_THREADS=1 made 1-core and 2-core
+    # runs bit-identical); the settings here make this test independent of that.
+    _same_metrics(rows, got)
 
 
 def test_results_summarize_cli_columns(serial_rows, tmp_path, capsys):
