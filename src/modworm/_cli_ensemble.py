@@ -96,7 +96,9 @@ def _base(args):
     if args.dt is not None:
         data = set_key(data, "dt_s", args.dt)
     if args.seed is not None:
-        data = set_key(data, "seeds", [args.seed])
+        from modworm.experiments._validate import check_seed
+
+        data = set_key(data, "seeds", [check_seed(args.seed)])
     for text in args.set or []:
         key, value = parse_assignment(text)
         data = set_key(data, key, value)

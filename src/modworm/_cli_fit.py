@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 
 EXAMPLES = """examples:
   # match the eigenworm coefficients of a run with random scale factors (seed 1)
@@ -84,6 +85,39 @@ def _file(text: str):
     return path, (var or None)
 
 
+def _runs_in_budget(budget: float, duration: float) -> int:
+    """Whole runs of ``duration`` s in ``budget`` worm-s (34 / 2 is 17, not 16.99…)."""
+    return int(math.floor(budget / duration + 1e-9))
+
+
+def _check_budget(args: argparse.Namespace, n_evals: int) -> None:
+    """Refuse a budget below the first generation (GA) or the first step (gradient) of a
+    new store, naming the smallest budget that works; a store with records continues."""
+    from modworm._errors import ModwormError
+    from modworm.fitting.store import FitStore
+
+    ga = args.method == "ga"
+    if FitStore(args.store, "generation" if ga else "step").last() is not None:
+        return  # resuming: the records already cover the first generation
+    need = args.population if ga else 1
+    if ga and need < 1:
+        raise ModwormError(f"fit ga: --population must be >= 1; got {need}.")
+    if n_evals >= need:
+        return
+    least = need * args.duration
+    what = (
+        f"the first generation, which simulates all {need} members (--population {need}) "
+        f"for {args.duration:g} s (--duration) each"
+        if ga
+        else f"one step, which simulates one run of {args.duration:g} s (--duration)"
+    )
+    smaller = "a smaller --population or a shorter --duration" if ga else "a shorter --duration"
+    raise ModwormError(
+        f"fit {args.method}: --budget {args.budget:g} worm-s does not cover {what}: that is "
+        f"{least:g} worm-s here. Give --budget {least:g} or more, or {smaller}."
+    )
+
+
 def _cmd_fit(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -106,8 +140,21 @@ def _cmd_fit(args: argparse.Namespace) -> int:
             "fit: --scheduler is for the genetic algorithm (fit ga); the gradient method runs "
             "one closed loop at a time in this process: leave out --scheduler."
         )
-    if args.budget <= 0 or args.duration <= 0 or not 0 <= args.t0 < args.duration:
-        raise ModwormError("fit: --budget and --duration must be > 0 and 0 <= --t0 < --duration.")
+    from modworm.experiments._validate import check_seed
+    from modworm.experiments.backends import check_scheduler_address
+
+    if args.scheduler is not None:
+        check_scheduler_address(args.scheduler)  # before the problem is built
+    check_seed(args.seed, "fit: --seed")
+    if args.target_alpha_seed is not None:
+        check_seed(args.target_alpha_seed, "fit: --target-alpha-seed")
+    finite = all(math.isfinite(v) for v in (args.budget, args.duration, args.t0))
+    if not finite or args.budget <= 0 or args.duration <= 0 or not 0 <= args.t0 < args.duration:
+        raise ModwormError(
+            "fit: --budget and --duration must be finite and > 0, and 0 <= --t0 < --duration."
+        )
+    n_evals = _runs_in_budget(args.budget, args.duration)
+    _check_budget(args, n_evals)  # before any work, and before the store is made
     spec = load_spec(args.spec)
     if args.set:
         spec = spec.with_overrides(dict(parse_assignment(s) for s in args.set))
@@ -146,7 +193,6 @@ def _cmd_fit(args: argparse.Namespace) -> int:
             spec, args.loss, duration_s=args.duration, dt_s=dt, t0_s=args.t0, basis=basis,
             target=tg, chunk_steps=args.chunk_steps,
         )  # fmt: skip
-    n_evals = int(args.budget // args.duration)
     meta = {
         "spec": spec.resolve().to_toml(),
         "loss": args.loss,

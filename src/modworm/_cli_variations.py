@@ -66,8 +66,9 @@ def add_variations_parser(sub, fmt) -> None:
                    "the connectome of a fit (modworm fit ga ... --store STORE) with its "
                    "best scale factors (Table 1 row 2)")  # fmt: skip
     c.add_argument("--no-base", action="store_true", help="leave out the base model's row")
-    c.add_argument("--out", required=True, metavar="DIR", help="folder for table.csv and "
-                   "table.png")  # fmt: skip
+    # required, but checked in _compare: after the names, so a misspelt name is named first
+    c.add_argument("--out", metavar="DIR", help="folder for table.csv and table.png "
+                   "(required)")  # fmt: skip
     c.set_defaults(func=cmd_variations)
 
 
@@ -111,7 +112,12 @@ def _compare(args) -> int:
         raise ModwormError(f"--noise must be in [0, 1) (0.10 = ±10 %); got {args.noise}.")
     names = list(args.names) or None
     for n in names or ():
-        get_variation(n)  # unknown names fail before any run
+        get_variation(n)  # unknown names fail before any run, and before a missing --out
+    if not args.out:
+        raise ModwormError(
+            "variations compare needs --out DIR, the folder for table.csv, trials.csv, "
+            "table.md and table.png (e.g. --out table1/)."
+        )
     basis = load_eigenworm_basis(args.basis) if args.basis else None
     fwd, bwd = _references(args.reference_coefficients)
     note = None

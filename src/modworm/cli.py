@@ -1,8 +1,9 @@
 """The ``modworm`` command line: a thin layer that turns strings into modworm objects.
 
 Run ``modworm --help`` or ``modworm COMMAND --help`` for the commands and examples.
-Every command exits 0 on success, 2 on bad input (the message says what to fix) and
-3 when a simulation blew up (the partial result is saved next to ``--out``).
+Every command exits 0 on success, 2 on bad input (the message says what to fix), 3
+when a simulation blew up (the partial result is saved next to ``--out``), 130 on
+Ctrl-C and 143 on SIGTERM (a run keeps what it computed: ``NAME.partial.nc``).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from pathlib import Path
 from modworm import __version__
 from modworm._compile_setup import CLI_XLA_OPTIONS, enable_compile_cache, with_cli_xla_flags
 from modworm._errors import ModwormError, SimulationBlowUpError
+from modworm._progress import end_line
 
 __all__ = ["main"]
 
@@ -251,6 +253,7 @@ FLAG_KEYS = {
     "--out": "output.file",
     "--video": "output.video",
     "--raster": "output.plots.raster",
+    "--save-every": "output.save_every",
 }
 
 
@@ -334,13 +337,12 @@ def _progress(args, label, unit="s"):
     return TextProgress(label, enabled=not args.quiet, unit=unit)
 
 
-def _check_out(path: str, suffixes: tuple[str, ...]) -> Path:
-    p = Path(path)
-    if p.suffix.lower() not in suffixes:
-        raise ModwormError(f"--out {path!r} must end in {' or '.join(suffixes)}.")
-    if not (p.parent if str(p.parent) else Path(".")).exists():
-        raise ModwormError(f"the folder of --out {path!r} does not exist; create it first.")
-    return p
+def _check_out(path: str, suffixes: tuple[str, ...], flag: str = "--out") -> Path:
+    """``path`` if a file can be written there (checked before any work), else an error
+    naming the flag, the path and why."""
+    from modworm.experiments._outputs import check_output_path
+
+    return check_output_path(path, what=flag, suffixes=suffixes)
 
 
 def _blowup_path(out: Path) -> Path:
@@ -563,6 +565,27 @@ def _cmd_bench(args) -> int:
 
 
 # ---------------------------------------------------------------------------- parser
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1; got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1; got {text!r}")
+    return v
+
+
+def _add_save_every(p) -> None:
+    p.add_argument(
+        "--save-every",
+        type=_positive_int,
+        metavar="K",
+        help="keep every K-th grid step in the result (default 1: all); the run still "
+        "steps at --dt. For long runs whose outputs would not fit in memory "
+        "[output.save_every]",
+    )
+
+
 def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--kind",
@@ -587,6 +610,7 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     _add_loop_options(p)
     o = p.add_argument_group("outputs")
     o.add_argument("--out", metavar="FILE.nc", help="result file (NetCDF) [output.file]")
+    _add_save_every(o)
     o.add_argument("--video", metavar="FILE.mp4", help="also render an animation [output.video]")
     o.add_argument(
         "--plot",
@@ -639,6 +663,7 @@ def _parser() -> argparse.ArgumentParser:
     _add_model_options(neu, preset=True)
     neu.add_argument("--out", required=True, metavar="FILE.nc", help="result file (NetCDF)")
     neu.add_argument("--raster", metavar="FILE.png", help="also write a ΔV raster plot")
+    _add_save_every(neu)
     neu.set_defaults(func=_cmd_simulate_neural)
 
     con = sub.add_parser(
@@ -853,16 +878,70 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+#: Thread-count variables of the BLAS libraries NumPy, SciPy and jaxlib's LAPACK use,
+#: set to 1 by the command line unless the user set them: with several threads their
+#: reductions round differently on different core counts, and the loop amplifies it.
+_SINGLE_THREAD_BLAS = ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
 #: XLA CPU options set by the command line (each unless XLA_FLAGS sets that flag
 #: already): the fusion emitters off and small native while loops (docs/integrator.md,
 #: "Cost"; modworm._compile_setup.CLI_XLA_OPTIONS).
 CLI_XLA_FLAGS = " ".join(CLI_XLA_OPTIONS)
 
 
+def _on_sigterm(signum, frame) -> None:
+    from modworm._errors import Terminated
+
+    raise Terminated()
+
+
+def _interrupted(e: BaseException) -> int:
+    """Say that the command was stopped (on its own line) and what was kept; 130 or 143."""
+    from modworm._errors import SimulationInterrupted, Terminated
+
+    end_line()  # the message starts on its own line, not after a progress line
+    term = isinstance(e, Terminated) or getattr(e, "signal_name", "") == "SIGTERM"
+    how = "terminated (SIGTERM)" if term else "interrupted (Ctrl-C)"
+    if isinstance(e, SimulationInterrupted):
+        if e.saved_to is not None:
+            print(f"modworm: {how} at t = {e.time_s:.4f} s; the partial result (status "
+                  f"\"interrupted\") was saved to:\n{e.saved_to}", file=sys.stderr)  # fmt: skip
+        else:
+            print(f"modworm: {how} at t = {e.time_s:.4f} s; nothing was saved (no --out).",
+                  file=sys.stderr)  # fmt: skip
+    else:
+        print(f"modworm: {how}", file=sys.stderr)
+    sys.stderr.flush()
+    return 143 if term else 130
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``modworm`` command; returns the exit code."""
+    """Entry point of the ``modworm`` command; returns the exit code.
+
+    SIGTERM is turned into an exception (:class:`~modworm._errors.Terminated`) so that a
+    run stops between two chunks and keeps its partial result, as on Ctrl-C.
+    """
     if "jax" not in sys.modules:  # only effective before JAX starts
         os.environ["XLA_FLAGS"] = with_cli_xla_flags(os.environ.get("XLA_FLAGS"))
+    # the same result on any number of cores: BLAS (LAPACK's solves of the engine's
+    # start-up) single-threaded; batches parallelise over worms (docs/engine.md)
+    for var in _SINGLE_THREAD_BLAS:
+        os.environ.setdefault(var, "1")
+    import signal
+
+    try:
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    except (ValueError, OSError, AttributeError):  # not the main thread, or no SIGTERM
+        previous = None
+    try:
+        return _main(argv)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
     if not args.no_compile_cache:
@@ -872,14 +951,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except SimulationBlowUpError as e:
+        end_line()  # the message starts on its own line, not after a progress line
         print(f"modworm: simulation blew up: {e}", file=sys.stderr)
         return 3
     except ModwormError as e:
+        end_line()
         print(f"modworm: error: {e}{_flag_note(e, args)}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("modworm: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as e:  # Ctrl-C, SIGTERM (Terminated), SimulationInterrupted
+        return _interrupted(e)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -424,8 +424,11 @@ def test_cli_summarize_then_resume_a_store_with_a_damaged_row_and_trace(
     assert "damaged trace" in err and str(trace) in err
     assert "2 variants, 0 already in the store, 2 run now, 0 failed" in out
     assert (st.path / "damaged" / "traces" / trace.name).read_bytes() == b""
-    # another process: the same to 1e-9 (the XLA CPU thread pool of another process may
-    # order its reductions differently: measured 2e-13 relative in a 1 s run's speed)
+    # another process with other compiler options: the command line compiles with its
+    # own XLA flags (fusion emitters off, native while loops; docs/integrator.md), which
+    # regroup floating-point operations. Rounding differences of ~1e-16 per step, grown
+    # by the loop over 100 steps, measured 5e-11 relative in the 1 s run's speed; 1e-9
+    # leaves a factor 20 and is still far below any change a rerun could hide.
     _assert_rows_equal(ResultStore(st.path).rows(), want, rel=1e-9)
     assert ResultStore(st.path).load_trace(control.id).sizes == (
         ResultStore(baseline[0]).load_trace(control.id).sizes

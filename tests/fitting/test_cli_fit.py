@@ -17,13 +17,14 @@ def test_fit_help_and_errors(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["fit", "--help"])
     assert "SPEC_OR_SCENARIO" in capsys.readouterr().out
-    _fails(["fit", "ga", "forward", "--loss", "eigenworm", "--budget", "1",
+    # --budget 40 covers the first generation (17 × 2 s): the budget is checked first
+    _fails(["fit", "ga", "forward", "--loss", "eigenworm", "--budget", "40",
             "--store", str(tmp_path / "s")], capsys, "--basis")  # fmt: skip
     np.save(tmp_path / "b.npy", np.eye(48)[:, :7])
     b = str(tmp_path / "b.npy")
-    _fails(["fit", "ga", "forward", "--loss", "eigenworm", "--budget", "1", "--basis", b,
+    _fails(["fit", "ga", "forward", "--loss", "eigenworm", "--budget", "40", "--basis", b,
             "--store", str(tmp_path / "s")], capsys, "--target")  # fmt: skip
-    _fails(["fit", "ga", "forward", "--loss", "eigenworm", "--budget", "1", "--basis", b,
+    _fails(["fit", "ga", "forward", "--loss", "eigenworm", "--budget", "40", "--basis", b,
             "--target-wave", "0.65", "--target-alpha-seed", "1",
             "--store", str(tmp_path / "s")], capsys, "--target-wave")  # fmt: skip
     _fails(["fit", "ga", "forward", "--loss", "speed", "--budget", "1", "--duration", "0.5",

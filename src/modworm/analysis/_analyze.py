@@ -90,12 +90,45 @@ def analyze(kind: str, ds: xr.Dataset, **options) -> Analysis:
         raise ModwormError(
             f"analysis {kind!r} takes no option(s) {extra}; its options are {sorted(allowed)}."
         )
+    _check_body(kind, ds)
     t = np.asarray(ds["time"].values, dtype=np.float64) if "time" in ds.coords else None
     if t is None or t.size < 2:
         raise ModwormError("`analyze`: the Dataset needs a `time` coordinate with frames.")
     t0 = float(opts.pop("t0_s", t[0] + DEFAULT_TRANSIENT_S))
     t1 = opts.pop("t1_s", None)
     return _RUNNERS[kind](ds, t, t0, t1, opts)
+
+
+#: What the body analyses need: (variables, what is measured on them).
+_BODY_NEEDS: dict[str, tuple[tuple[str, ...], str]] = {
+    "turns": (("x", "y"), "turns are measured on the body's path"),
+    "eigenworms": (("phi",), "eigenworms are measured on the body's posture"),
+    "forces": (("muscle_force",), "forces are those of the body's muscles"),
+}
+
+
+def _check_body(kind: str, ds: xr.Dataset) -> None:
+    """Refuse a body analysis of a result without a body (a neural-only run), naming the
+    commands that make a result with one."""
+    if kind not in _BODY_NEEDS:
+        return
+    need, what = _BODY_NEEDS[kind]
+    missing = [v for v in need if v not in ds.variables]
+    if not missing:
+        return
+    has = ", ".join(sorted(str(v) for v in ds.data_vars)) or "none"
+    run_kind = ds.attrs.get("kind")
+    of = f"a {run_kind} run" if run_kind else "a result"
+    if run_kind == "neural":
+        of = "a neural run (the nervous system alone)"
+    raise ModwormError(
+        f"analyze {kind}: this result has no body: it is {of}, with the variables {has} "
+        f"and no {', '.join(missing)}; {what}. Analyse a closed-loop result, which has a "
+        "body: make one with `modworm run NAME|SPEC.toml --out run.nc` (the default kind, "
+        "closed-loop; e.g. `modworm run riv-turns --out riv.nc`) or `modworm scenario run "
+        "NAME --out run.nc`; `modworm simulate neural` and `--kind neural` make results "
+        "without a body. On this result, `analyze svd` and `analyze period` work."
+    )
 
 
 def _pct(x: float) -> str:

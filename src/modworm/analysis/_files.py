@@ -58,21 +58,10 @@ def read_array(path: str | os.PathLike, *, what: str, variable: str | None = Non
 
 
 def _read_npy(p: Path, label: str) -> np.ndarray:
-    try:
-        a = np.load(p, allow_pickle=False)
-    except ValueError as e:
-        if "pickle" in str(e).lower():
-            raise ModwormError(
-                f"{label} holds Python objects (pickles), which modworm never loads; save "
-                "the array as floats with numpy.save."
-            ) from None
-        raise ModwormError(f"{label} could not be read as .npy: {e}") from None
-    except OSError as e:
-        raise ModwormError(f"{label} is not a readable .npy file ({e}).") from None
-    if isinstance(a, np.lib.npyio.NpzFile):
-        a.close()
-        raise ModwormError(f"{label} is a .npz archive; give a single array saved with numpy.save.")
-    return np.asarray(a)
+    from modworm.io import load_npy
+
+    # a text file, a .npz archive or a result .nc is named as such, not as "pickles"
+    return load_npy(p, label=label)
 
 
 def _pick(label: str, arrays: dict[str, np.ndarray], variable: str | None) -> np.ndarray:

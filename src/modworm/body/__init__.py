@@ -18,6 +18,7 @@ SciPy oracle. Geometry: :func:`initial_state`, :func:`segment_points`,
 
 from modworm.body._dynamics import STATE_SIZE, mass_matrix, preferred_curvature, rhs
 from modworm.body._integrators import (
+    MAX_SUBSTEP_S,
     RK4,
     AbstractBodyIntegrator,
     AbstractExplicitRungeKutta,
@@ -58,6 +59,7 @@ from modworm.body._tableaux import LDRK64_TABLEAU, RK4_TABLEAU, ButcherTableau
 
 __all__ = [
     "LDRK64_TABLEAU",
+    "MAX_SUBSTEP_S",
     "MIDLINE_POINTS",
     "N_JOINTS",
     "N_SEGMENTS",

@@ -56,6 +56,14 @@ __all__ = [
 ]
 
 
+#: The longest substep (s) the explicit body integrators are measured to be stable and
+#: accurate on, and for which the fluid range holds (docs/body.md: the default's 16
+#: substeps of 0.625 ms per 10 ms grid step). Twice as long (8 substeps per 10 ms, or a
+#: 20 ms grid step with 16) is the elastic tail modes' own stability limit: the closed
+#: loop then blows up within a second.
+MAX_SUBSTEP_S = 6.25e-4
+
+
 class IntegratorState(eqx.Module):
     """What a body integrator carries through a scan: the body's constant operators."""
 
@@ -141,6 +149,11 @@ class AbstractExplicitRungeKutta(AbstractBodyIntegrator):
     def rhs_evaluations_per_step(self) -> int:
         """``stages × n_substeps``."""
         return self.tableau.stages * self.n_substeps
+
+    def max_grid_step_s(self) -> float:
+        """The longest grid step (s) for this integrator: ``n_substeps`` substeps of
+        :data:`MAX_SUBSTEP_S` (0.01 s for the default's 16)."""
+        return self.n_substeps * MAX_SUBSTEP_S
 
     def substep_s(self, dt_s: float) -> float:
         """Length of one substep (s) for a grid step ``dt_s``."""

@@ -246,10 +246,44 @@ class Numbers(Number):
         return list(value) if isinstance(value, tuple) else value
 
 
+#: Seeds are written to specs and stores as TOML integers, which are 64-bit signed:
+#: a seed must be ``0 <= seed < SEED_LIMIT``.
+SEED_LIMIT = 2**63
+
+
+def check_seed(value, what: str = "--seed") -> int:
+    """``value`` as a seed, or a :class:`ModwormError` naming ``what`` and the range."""
+    ok = isinstance(value, int) and not isinstance(value, bool) and 0 <= value < SEED_LIMIT
+    if not ok:
+        raise ModwormError(
+            f"{what} must be a whole number in 0 <= seed < 2**63 (= {SEED_LIMIT}): seeds are "
+            f"stored as TOML integers, which are 64-bit; got {value!r}."
+        )
+    return value
+
+
+def _int_bound(minimum: int | None, below: int | None, below_text: str | None) -> str:
+    """`` >= 0``, `` >= 0 and < 2**63``: the range of an :class:`Integer`, for messages."""
+    if below is None:
+        return "" if minimum is None else f" >= {minimum}"
+    top = below_text or str(below)
+    return f" < {top}" if minimum is None else f" >= {minimum} and < {top}"
+
+
 class Integer(Kind):
-    def __init__(self, minimum: int | None = None, example: str = "1"):
-        self.minimum = minimum
-        self.text = "a whole number" + (f" >= {minimum}" if minimum is not None else "")
+    """A whole number ``>= minimum`` and ``< below`` (each bound optional; ``below_text``
+    writes ``below`` in messages, e.g. ``"2**63"``)."""
+
+    def __init__(
+        self,
+        minimum: int | None = None,
+        example: str = "1",
+        *,
+        below: int | None = None,
+        below_text: str | None = None,
+    ):
+        self.minimum, self.below = minimum, below
+        self.text = "a whole number" + _int_bound(minimum, below, below_text)
         self.example = example
 
     def convert(self, value, key):
@@ -259,16 +293,24 @@ class Integer(Kind):
             raise self.fail(key, value)
         if self.minimum is not None and value < self.minimum:
             raise self.fail(key, value)
+        if self.below is not None and value >= self.below:
+            raise self.fail(key, value)
         return value
 
 
 class Integers(Kind):
     """A non-empty list of whole numbers (a single number is read as a list of one)."""
 
-    def __init__(self, minimum: int | None = None, example: str = "[0]"):
-        self.item = Integer(minimum)
-        bound = "" if minimum is None else f" >= {minimum}"
-        self.text = f"a non-empty list of whole numbers{bound}"
+    def __init__(
+        self,
+        minimum: int | None = None,
+        example: str = "[0]",
+        *,
+        below: int | None = None,
+        below_text: str | None = None,
+    ):
+        self.item = Integer(minimum, below=below, below_text=below_text)
+        self.text = "a non-empty list of whole numbers" + _int_bound(minimum, below, below_text)
         self.example = example
 
     def convert(self, value, key):

@@ -21,6 +21,7 @@ from __future__ import annotations
 import functools
 import logging
 import multiprocessing
+import re
 from collections.abc import Callable, Iterable, Iterator, Sequence
 
 from modworm._errors import ModwormError
@@ -179,15 +180,59 @@ def _distributed():
     return distributed
 
 
+#: ``[PROTOCOL://]HOST:PORT`` (HOST a name, an IPv4 address or ``[IPv6]``).
+_ADDRESS = re.compile(
+    r"^(?:(?P<proto>[A-Za-z][A-Za-z0-9+.-]*)://)?(?P<host>\[[0-9A-Fa-f:.]+\]|[^\s:/\[\]]+)"
+    r":(?P<port>\d+)/?$"
+)
+
+#: The protocols of Dask's scheduler addresses that take a HOST:PORT.
+_PROTOCOLS = ("tcp", "tls", "ws", "wss", "ucx")
+
+
+def check_scheduler_address(address, flag: str = "--scheduler") -> None:
+    """Refuse a scheduler address that is not ``tcp://HOST:PORT`` (or ``HOST:PORT``, or
+    another of Dask's protocols: tls, ws, wss, ucx, inproc), before anything connects
+    or runs; a Client or cluster object passes."""
+    if not isinstance(address, str):
+        return
+    text = address.strip()
+    if text.lower().startswith("inproc://"):
+        return
+    m = _ADDRESS.match(text)
+    proto = (m.group("proto") or "tcp").lower() if m else None
+    why = None
+    if m is None:
+        why = "it is not of the form tcp://HOST:PORT" + (
+            " (the port is missing)" if ":" not in text.partition("://")[2] else ""
+        )
+    elif proto not in _PROTOCOLS:
+        why = f"{proto!r} is not a protocol of Dask's ({', '.join(_PROTOCOLS)}, inproc)"
+    elif not 0 < int(m.group("port")) < 65536:
+        why = f"the port {m.group('port')} is not in 1-65535"
+    if why is not None:
+        raise ModwormError(
+            f"{flag} {address!r}: {why}. Give the address of a running Dask scheduler as "
+            "tcp://HOST:PORT, e.g. tcp://127.0.0.1:8786 or tcp://head-node:8786 (8786 is "
+            "Dask's default port; `dask scheduler` prints the address when it starts)."
+        )
+
+
 def connect(scheduler):
     """``(client, own)``: a ``distributed.Client`` for ``scheduler`` (an address such as
     ``tcp://HOST:8786``, a cluster, or a Client, which is used as it is: ``own`` False, so
     the caller leaves it open)."""
+    check_scheduler_address(scheduler)
     distributed = _distributed()
     if isinstance(scheduler, distributed.Client):
         return scheduler, False
     try:
         return distributed.Client(scheduler), True
+    except ValueError as e:  # an address Dask cannot parse
+        raise ModwormError(
+            f"--scheduler {scheduler!r} is not a Dask scheduler address ({e}); give it as "
+            "tcp://HOST:PORT, e.g. tcp://127.0.0.1:8786."
+        ) from None
     except OSError as e:
         raise ModwormError(
             f"could not reach the Dask scheduler {scheduler!r}: {e}. Check the address "
@@ -240,8 +285,16 @@ class DaskBackend(AbstractBackend):
 
 def make_backend(*, workers: int | None = None, scheduler=None, batch=None) -> AbstractBackend:
     """The backend of the command-line options: ``scheduler`` → Dask, ``workers`` > 1 →
-    a process pool, else local."""
+    a process pool, else local; ``workers`` below 1 is refused (not run locally)."""
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
+    ):
+        raise ModwormError(
+            f"--workers must be a whole number >= 1 (the number of local processes; 1 runs "
+            f"in this process); got {workers!r}."
+        )
     if scheduler is not None:
+        check_scheduler_address(scheduler)
         if workers not in (None, 1):
             raise ModwormError(
                 "--workers and --scheduler do not go together: the Dask cluster's workers run "

@@ -152,6 +152,7 @@ def build_worm(spec, system=None):
         )
         body = Body(material=material, fluid=fluid)
     fb = m.feedback
+    _check_grid_step(spec, fb.delay_s if fb.enabled else None)
     feedback = None
     if fb.enabled:
         with at_key("model.feedback"):
@@ -163,6 +164,23 @@ def build_worm(spec, system=None):
     return WormModel(
         nervous_system=system, muscle_map=mm, muscles=muscles, body=body, feedback=feedback
     )
+
+
+def _check_grid_step(spec, delay_s) -> None:
+    """Refuse a grid step longer than the body integrator handles (it would blow up),
+    naming the steps that work with the feedback delay and the run's length."""
+    from modworm.body import default_integrator
+    from modworm.feedback._proprioception import grid_step_advice
+
+    top = default_integrator().max_grid_step_s()
+    if spec.dt_s > top * (1 + 1e-9):
+        with at_key("dt_s"):
+            raise ModwormError(
+                f"dt_s = {spec.dt_s:g} s is too long a grid step for the body of a "
+                f"{spec.kind} run: above {top:g} s its explicit integration is unstable "
+                "(gentle-posterior with 0.02 s blows up at t = 0.58 s). "
+                f"{grid_step_advice(delay_s, spec.duration_s)}"
+            )
 
 
 def _initial(spec, system) -> dict:

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from fractions import Fraction
 from typing import Any, NamedTuple
 
 import equinox as eqx
@@ -16,7 +18,13 @@ from modworm._jax import ensure_x64
 from modworm.feedback._delay import DelayBuffer
 from modworm.muscle._map import MuscleMap, pinv_weights
 
-__all__ = ["FeedbackSteps", "ProprioceptiveFeedback", "feedback_projection"]
+__all__ = [
+    "FeedbackSteps",
+    "ProprioceptiveFeedback",
+    "accepted_grid_steps",
+    "feedback_projection",
+    "grid_step_advice",
+]
 
 _WHOLE_STEP_TOL = 1e-9
 
@@ -37,6 +45,76 @@ def _check_time(owner: str, name: str, value: Any, *, positive: bool = False) ->
         bound = "> 0" if positive else ">= 0"
         raise ModwormError(f"{owner}: {name} must be finite and {bound} s; got {value!r}.")
     return v
+
+
+def _fraction(t: float) -> Fraction:
+    """``t`` as the decimal it was written as (0.6 -> 3/5, not the binary float)."""
+    return Fraction(repr(float(t))).limit_denominator(10**12)
+
+
+#: Mantissas (× 1/100) of the round grid steps offered as examples.
+_ROUND = (10, 12, 15, 20, 25, 30, 40, 50, 60, 75, 80)
+
+
+def accepted_grid_steps(
+    times_s: Sequence[float], max_dt_s: float, n: int = 5
+) -> tuple[float | None, int, list[float]]:
+    """The grid steps ``dt <= max_dt_s`` that divide every one of ``times_s`` into whole
+    steps: ``dt = unit / k`` for a whole ``k >= k_min``, ``unit`` the largest step that
+    divides them all (their common divisor, read as decimals).
+
+    Returns ``(unit, k_min, examples)``: ``examples`` are the ``n`` largest such steps
+    that are round (0.01, 0.008, 0.0075, 0.005; else the largest ones).
+    ``unit`` is ``None`` when all ``times_s`` are 0 (any step divides them).
+    """
+    top = _fraction(max_dt_s)
+    fracs = [_fraction(t) for t in times_s if t > 0]
+    if fracs:
+        num = math.lcm(*(f.denominator for f in fracs))
+        unit = Fraction(math.gcd(*(int(f * num) for f in fracs)), num)
+        k_min = max(1, math.ceil(unit / top))
+    else:
+        unit, k_min = None, 1
+    # round values (1, 1.2, 1.5, 2, 2.5, 3, 4, 5, 6, 7.5, 8 × 10^e), five decades down
+    e_top = math.floor(math.log10(max_dt_s)) + 1
+    cands = sorted(
+        {Fraction(m, 100) * Fraction(10) ** e for m in _ROUND for e in range(e_top - 5, e_top + 1)},
+        reverse=True,
+    )
+    ok = [c for c in cands if c <= top and (unit is None or (unit / c).denominator == 1)]
+    examples = [float(c) for c in ok[:n]]
+    if len(examples) < n and unit is not None:  # e.g. a delay of 1/3 s: unit / k itself
+        more = (float(unit / k) for k in range(k_min, k_min + n))
+        examples = sorted({*examples, *more}, reverse=True)[:n]
+    return (None if unit is None else float(unit)), k_min, examples
+
+
+def grid_step_advice(delay_s: float | None, duration_s: float | None = None) -> str:
+    """Which ``dt_s`` the closed loop accepts with this feedback delay and run length:
+    at most the default body integrator's longest grid step, and a divisor of both."""
+    from modworm.body import MAX_SUBSTEP_S, default_integrator
+
+    body = default_integrator()
+    top = body.max_grid_step_s()
+    times = [t for t in (delay_s, duration_s) if t is not None]
+    unit, k_min, ex = accepted_grid_steps(times, top)
+    what = " and ".join(
+        x
+        for x in (
+            f"the feedback delay ({delay_s:g} s)" if delay_s else "",
+            f"the run ({duration_s:g} s)" if duration_s else "",
+        )
+        if x
+    )
+    listed = ", ".join(f"{v:.6g}" for v in ex[:-1]) + f" or {ex[-1]:.6g} s"
+    rule = f"dt_s = {unit:.6g} s / k for a whole k >= {k_min}, e.g. " if unit else "e.g. "
+    return (
+        f"The closed loop accepts a dt_s of at most {top:g} s (its body integrator takes "
+        f"{body.n_substeps} substeps per grid step and is stable for substeps up to "
+        f"{1e3 * MAX_SUBSTEP_S:g} ms; docs/body.md)"
+        + (f" that divides {what} into whole steps" if what else "")
+        + f": {rule}{listed} (the default is 0.01 s)."
+    )
 
 
 def _map_weights(muscle_map: MuscleMap | Any) -> tuple[np.ndarray, np.ndarray]:
@@ -131,27 +209,36 @@ class ProprioceptiveFeedback(eqx.Module):
 
     # --- timing --------------------------------------------------------------------------
 
-    def steps(self, dt_s: float) -> FeedbackSteps:
+    def steps(self, dt_s: float, *, duration_s: float | None = None) -> FeedbackSteps:
         """``(start_step, delay_steps)`` on a grid of step ``dt_s``.
 
         The delay must be a whole number of steps (within 1e-9 of one): it is
         ``round(delay_s / dt_s)``. The start is ``round(start_s / dt_s)`` when that is a
-        whole number, else the first step after ``start_s``.
+        whole number, else the first step after ``start_s``. ``duration_s`` (optional,
+        the run's length) only makes the error message's list of accepted steps divide
+        the run as well.
 
         Raises
         ------
         ModwormError
-            If ``dt_s`` is not > 0, or the delay is not a whole number of steps.
+            If ``dt_s`` is not > 0, or the delay is not a whole number of steps; the
+            message lists the steps the closed loop accepts (:func:`grid_step_advice`).
         """
         dt = _check_time("ProprioceptiveFeedback.steps", "dt_s", dt_s, positive=True)
         d = self.delay_s / dt
         delay = round(d)
         if abs(d - delay) > _WHOLE_STEP_TOL * max(1.0, abs(d)):
+            from modworm.body import default_integrator
+
+            keep = ""
             lo, hi = math.floor(d) * dt, math.ceil(d) * dt
+            if dt <= default_integrator().max_grid_step_s() * (1 + _WHOLE_STEP_TOL):
+                delays = " or ".join(f"{v:.6g}" for v in (lo, hi) if v > 0)
+                keep = f" Or keep dt_s and use delay_s = {delays} s."
             raise ModwormError(
                 f"ProprioceptiveFeedback: delay_s = {self.delay_s!r} s is not a whole number of "
                 f"grid steps of dt_s = {dt_s!r} s ({d:.6g} steps); the delay is applied in whole "
-                f"steps. Use delay_s = {lo:.6g} or {hi:.6g} s, or a dt_s that divides it."
+                f"steps. {grid_step_advice(self.delay_s, duration_s)}{keep}"
             )
         s = self.start_s / dt
         start = round(s)
@@ -161,8 +248,8 @@ class ProprioceptiveFeedback(eqx.Module):
 
     def validate(self, duration_s: float, dt_s: float) -> FeedbackSteps:
         """:meth:`steps`, also refusing a delay longer than the run (``duration_s``)."""
-        steps = self.steps(dt_s)
         duration = _check_time("ProprioceptiveFeedback.validate", "duration_s", duration_s)
+        steps = self.steps(dt_s, duration_s=duration)
         if self.enabled and self.delay_s > duration:
             raise ModwormError(
                 f"ProprioceptiveFeedback: delay_s = {self.delay_s!r} s is longer than the run "

@@ -151,9 +151,16 @@ def run_ga(
     generation that would exceed this many simulated members in total (the elite is not
     re-simulated). ``worm_seconds_per_evaluation``: for the book-keeping.
     """
-    fs = None
-    if store is not None:
-        fs = FitStore(store, "generation")
+    fs = None if store is None else FitStore(store, "generation")
+    fresh = fs is None or fs.last() is None
+    if fresh and budget_evaluations is not None and budget_evaluations < cfg.population:
+        # refused before the store is opened: a refused run leaves no folder or meta.json
+        raise ModwormError(
+            f"run_ga: the budget ({budget_evaluations} evaluations) does not cover the first "
+            f"generation, which simulates all {cfg.population} members (population); give "
+            f"budget_evaluations >= {cfg.population} or a smaller population."
+        )
+    if fs is not None:
         # the generation count is left out: a longer run continues a shorter one
         settings = {k: v for k, v in cfg.describe().items() if k != "generations"}
         fs.open({"optimizer": "ga", "config": settings, "n_genes": n_genes,
@@ -207,8 +214,8 @@ def run_ga(
         evals += n_new
         pop, losses = cand, new_losses
         save(g, pop, losses)
-    if pop is None:
-        raise ModwormError("run_ga: the budget does not cover the first generation.")
+    if pop is None:  # cfg.generations < 0 cannot be configured; kept as a guard
+        raise ModwormError("run_ga: no generation was run; raise budget_evaluations.")
     i = int(np.argmin(losses))
     return GAResult(pop[i].copy(), float(losses[i]), history, pop, losses)
 

@@ -85,9 +85,15 @@ def run_gradient(
     alpha = np.clip(np.asarray(alpha0, dtype=float), cfg.low, cfg.high)
     state = opt.init(jnp.asarray(alpha))
     leaves0, treedef = jax.tree_util.tree_flatten(state)
-    fs = None
-    if store is not None:
-        fs = FitStore(store, "step")
+    fs = None if store is None else FitStore(store, "step")
+    fresh = fs is None or fs.last() is None
+    if fresh and budget_evaluations is not None and budget_evaluations < 1 <= cfg.steps:
+        # refused before the store is opened: a refused run leaves no folder or meta.json
+        raise ModwormError(
+            f"gradient fit: the budget ({budget_evaluations} evaluations) does not cover one "
+            "step, which simulates one run; give budget_evaluations >= 1."
+        )
+    if fs is not None:
         # the step count is left out: a longer run continues a shorter one
         settings = {k: v for k, v in cfg.describe().items() if k != "steps"}
         fs.open({"optimizer": "gradient", "config": settings, "n_genes": alpha.size,

@@ -19,7 +19,7 @@ import numpy as np
 
 from modworm._errors import ModwormError
 
-__all__ = ["atomic_path", "load_npz", "save_npz_atomic"]
+__all__ = ["atomic_path", "load_npy", "load_npz", "save_npz_atomic"]
 
 
 def load_npz(
@@ -41,6 +41,14 @@ def load_npz(
         raise ModwormError(f"{what} {str(p)!r} does not exist; check the path.")
     if p.is_dir():
         raise ModwormError(f"{what} {str(p)!r} is a directory; give a .npz file.")
+    head = _head(p)
+    kind = _file_kind(head)
+    if kind != "zip":
+        raise ModwormError(
+            f"{what} {str(p)!r} is not a NumPy .npz file: it is {_describe(kind, head)}. "
+            f"Expected a .npz archive (a zip of arrays{_holding(required)}, written with "
+            "numpy.savez(path, name=array, ...)); check the path."
+        )
     try:
         with np.load(p, allow_pickle=False) as z:
             if not isinstance(z, np.lib.npyio.NpzFile):
@@ -71,6 +79,106 @@ def load_npz(
             f"A {what} must hold {list(required)}."
         )
     return out
+
+
+def load_npy(
+    path: str | os.PathLike, *, what: str = "file", label: str | None = None
+) -> np.ndarray:
+    """Load a ``.npy`` array without ever unpickling; a file of another kind (text, a
+    ``.npz`` archive, a result ``.nc``) is refused, naming what it is.
+
+    ``label`` (default ``"{what} '{path}'"``) starts the error messages.
+    """
+    p = Path(path)
+    label = label or f"{what} {str(p)!r}"
+    if not p.is_file():
+        raise ModwormError(f"{label} does not exist or is not a file; check the path.")
+    head = _head(p)
+    kind = _file_kind(head)
+    if kind != "npy":
+        fix = (
+            "give a single array (numpy.save), e.g. one of the archive's arrays"
+            if kind == "zip"
+            else "check the path"
+        )
+        raise ModwormError(
+            f"{label} is not a NumPy .npy file: it is {_describe(kind, head)}. "
+            f"Expected a single array written with numpy.save(path, array); {fix}."
+        )
+    try:
+        return np.asarray(np.load(p, allow_pickle=False))
+    except ValueError as e:
+        if "pickle" in str(e).lower():
+            raise ModwormError(
+                f"{label} holds Python objects (pickles), which modworm never loads "
+                "because they can execute code; save the array as numbers with numpy.save."
+            ) from None
+        raise ModwormError(f"{label} could not be read as .npy: {e}") from None
+    except (OSError, EOFError) as e:
+        raise ModwormError(f"{label} is not a readable .npy file ({e}).") from None
+
+
+#: How the file types that users give by mistake start.
+_MAGIC = (
+    (b"PK\x03\x04", "zip"),
+    (b"PK\x05\x06", "zip"),  # an empty zip archive
+    (b"\x93NUMPY", "npy"),
+    (b"\x89HDF\r\n\x1a\n", "hdf5"),
+    (b"CDF\x01", "netcdf3"),
+    (b"CDF\x02", "netcdf3"),
+    (b"\x89PNG", "png"),
+    (b"%PDF", "pdf"),
+    (b"\x1f\x8b", "gzip"),
+)
+
+
+def _head(p: Path, n: int = 64) -> bytes:
+    try:
+        with open(p, "rb") as f:
+            return f.read(n)
+    except OSError as e:
+        raise ModwormError(f"{str(p)!r} could not be opened ({e}); check the path.") from None
+
+
+def _file_kind(head: bytes) -> str:
+    """``"zip"``, ``"npy"``, … from a file's first bytes; ``"pickle"``, ``"text"``,
+    ``"empty"`` or ``"binary"`` otherwise."""
+    if not head:
+        return "empty"
+    for magic, kind in _MAGIC:
+        if head.startswith(magic):
+            return kind
+    if head[:1] == b"\x80" and head[1:2] in (b"\x02", b"\x03", b"\x04", b"\x05"):
+        return "pickle"
+    try:
+        head.decode("utf-8")
+    except UnicodeDecodeError as e:
+        if e.start < len(head) - 3:  # not just a character cut off by the 64-byte window
+            return "binary"
+    return "text"
+
+
+def _describe(kind: str, head: bytes) -> str:
+    """What a file of ``kind`` is, for messages (``a text file starting with 'hello'``)."""
+    if kind == "text":
+        first = head.decode("utf-8", errors="replace").splitlines()[0] if head.strip() else ""
+        first = first[:40] + ("…" if len(first) > 40 else "")
+        return f"a text file starting with {first!r}"
+    return {
+        "empty": "an empty file (0 bytes)",
+        "zip": "a zip archive",
+        "npy": "a single NumPy array (.npy, written by numpy.save)",
+        "hdf5": "an HDF5 file (e.g. a NetCDF-4 result .nc)",
+        "netcdf3": "a NetCDF file (e.g. a result .nc)",
+        "png": "a PNG image",
+        "pdf": "a PDF document",
+        "gzip": "a gzip-compressed file",
+        "pickle": "a Python pickle (which modworm never loads: it can execute code)",
+    }.get(kind, f"binary data starting with bytes {head[:8]!r}")
+
+
+def _holding(required: tuple[str, ...]) -> str:
+    return f" holding {', '.join(required)}" if required else ""
 
 
 @contextlib.contextmanager

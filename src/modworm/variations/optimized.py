@@ -35,7 +35,9 @@ def _from_store(path: Path) -> tuple[np.ndarray, str | None]:
         spec = json.loads(meta.read_text()).get("spec")
         if isinstance(spec, str):
             connectome = tomllib.loads(spec).get("model", {}).get("connectome")
-    return np.load(alpha_file, allow_pickle=False), connectome
+    from modworm.io import load_npy
+
+    return load_npy(alpha_file, what="scale factors file"), connectome
 
 
 def optimized_connectome(
@@ -69,7 +71,9 @@ def optimized_connectome(
         if p.is_dir():
             a, store_connectome = _from_store(p)
         elif p.is_file():
-            a = np.load(p, allow_pickle=False)
+            from modworm.io import load_npy
+
+            a = load_npy(p, what="scale factors file")
         else:
             raise ModwormError(
                 f"optimized_connectome: {str(p)!r} is neither a fit store folder nor a .npy "
