@@ -228,6 +228,8 @@ def test_progress_says_compiling_then_an_eta_from_the_simulation_speed(monkeypat
     monkeypatch.setattr(pm.time, "perf_counter", lambda: clock[0])
     buf = io.StringIO()
     p = pm.TextProgress("neural", stream=buf)
+    assert buf.getvalue() == ""  # nothing before the run's inputs are checked
+    p(0.0, 14.0)  # the engine's call just before compiling
     assert buf.getvalue() == "\rneural  compiling…"
     clock[0] += 30.0  # compiling and the first chunk: 30 s for 1 s of 14
     p(1.0, 14.0)
@@ -241,8 +243,8 @@ def test_progress_says_compiling_then_an_eta_from_the_simulation_speed(monkeypat
     assert buf.getvalue().endswith("\n") and "done" in buf.getvalue().rsplit("\r", 1)[1]
     # counts (frames, runs) are not compiled: no notice, the first update is the start
     buf = io.StringIO()
-    pm.TextProgress("frames", stream=buf, unit="frames")
-    assert buf.getvalue() == ""
+    pm.TextProgress("frames", stream=buf, unit="frames")(0, 10)
+    assert "compiling" not in buf.getvalue()
 
 
 def test_end_line_finishes_an_open_progress_line_once(monkeypatch):

@@ -29,9 +29,11 @@ class TextProgress:
 
     Writes to ``stream`` (stderr by default); silent when ``enabled`` is False.
 
-    Until the first update the line reads ``label  compiling…`` (for units of
-    simulated time: the first chunk of a run includes compiling its program, which
-    takes longer than the chunk itself). The first update therefore shows no ETA
+    A first call with ``done == 0`` (the engine makes it once the run's inputs are
+    checked, just before compiling) shows ``label  compiling…`` until the next update
+    (for units of simulated time: the first chunk of a run includes compiling its
+    program, which takes longer than the chunk itself); so a run refused before
+    compiling prints no progress line. The first update therefore shows no ETA
     (``eta …``); later ones estimate it from the speed measured since the first
     update, so the compile time does not inflate it.
 
@@ -46,8 +48,9 @@ class TextProgress:
     decimals:
         Decimals of ``done``/``total``; by default 1 for ``"s"`` and 0 otherwise.
     compiling:
-        Show ``label  compiling…`` at once (:meth:`start`); default True for the units
-        of simulated time (``"s"``, ``"worm-s"``), False for counts.
+        Show ``label  compiling…`` on the call with ``done == 0`` (:meth:`start`);
+        default True for the units of simulated time (``"s"``, ``"worm-s"``), False for
+        counts.
     """
 
     def __init__(
@@ -69,8 +72,7 @@ class TextProgress:
         self._last = 0.0
         self._first: tuple[float, float] | None = None  # (time, done) of the first update
         self._width = 0
-        if compiling if compiling is not None else unit in _TIME_UNITS:
-            self.start()
+        self._compiling = compiling if compiling is not None else unit in _TIME_UNITS
 
     def start(self) -> None:
         """Show ``label  compiling…`` until the first update (and restart the clock)."""
@@ -79,6 +81,9 @@ class TextProgress:
 
     def __call__(self, done: float, total: float) -> None:
         if not self.enabled or total <= 0:
+            return
+        if done == 0 and self._first is None and self._compiling:
+            self.start()  # the run's inputs are checked; its program is compiling now
             return
         now = time.perf_counter()
         first = self._first is None or done < self._first[1]  # none yet, or a new round

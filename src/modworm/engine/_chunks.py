@@ -255,6 +255,8 @@ def run_with_startup(
     done = 0
     carry, out = None, None
     joined = lambda: {k: np.concatenate(v, axis=0) for k, v in pieces.items()}  # noqa: E731
+    if progress is not None:
+        progress(0.0, n_steps * dt_s)  # inputs checked: compiling the first chunk now
     if n_startup > 0:
         try:
             carry, out = fine_chunk(fine_init(), 0, n_startup)
