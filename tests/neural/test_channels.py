@@ -1,11 +1,11 @@
-"""Neurons with non-linear channels (CHANNELS.md; MODEL.md §8, variation 4).
+"""Neurons with non-linear channels (docs/channels.md; MODEL.md §8, variation 4).
 
 What is checked:
 
 * gates start at their steady state, which is a fixed point (a neuron at rest stays);
 * an isolated AWA fires all-or-none calcium spikes above a current threshold and none
   below; an isolated AVL fires an action potential above its threshold, none below
-  (regimes, not shapes, as CHANNELS.md asks);
+  (regimes, not shapes, as docs/channels.md asks);
 * the integrator's isolated-neuron solution against SciPy Radau (tight tolerances) of the
   same ODEs, and its second order in the step;
 * a user-written channel composes with jit, vmap and grad;

@@ -56,7 +56,34 @@ class SynapticTerms(eqx.Module):
 
 
 class AbstractSynapse(eqx.Module):
-    """A chemical-synapse module: its current and the dynamics of its activity ``s``."""
+    """A chemical-synapse module: its current and the dynamics of its activity ``s``.
+
+    The abstract methods are required. Three optional hooks let a module change how the
+    engine integrates it; the defaults below mean "nothing special", and
+    ``tests/test_module_interface.py`` checks every module class against them:
+
+    - :attr:`max_step_s`: the longest step (s) the default integrators may take with
+      this module (``None``: no limit); e.g. the static synapses' 1.25 ms.
+    - :meth:`prepare_sparse`: :meth:`prepare` as products over the nonzero synapses, for
+      the single-run drivers (``None``: use :meth:`prepare`).
+    - :attr:`voltage_substep`: ``None``, or a method that replaces the integrator's
+      linear voltage solve by an implicit one (signature of
+      :meth:`StaticSynapses.voltage_substep <modworm.neural.StaticSynapses.voltage_substep>`).
+    """
+
+    #: Longest step (s) the default integrators take with this module; None: no limit.
+    max_step_s = None
+    #: None, or a method ``(ops, V, V_prev, I0, I1, Vth0, Vth1, V_E, KVE, tol,
+    #: channels=None) -> (V_next, ok)`` used instead of the integrator's voltage solve.
+    voltage_substep = None
+
+    def prepare_sparse(
+        self, bucket: int = 256, max_density: float = 0.25
+    ) -> SynapticTerms | None:
+        """:meth:`prepare` over the nonzero synapses, or ``None`` (the default: the
+        engine then uses :meth:`prepare`). ``bucket``: pad the count to a multiple of
+        it; ``max_density``: the largest share of nonzeros worth it."""
+        return None
 
     @abc.abstractmethod
     def current_pA(self, V_mV: Float[Array, " n"], s: Float[Array, " n"]) -> Float[Array, " n"]:

@@ -310,7 +310,7 @@ def static_reference_neural(
     """SciPy solve of Eqs. 1–3 with ``s = σ(ΔV)`` (the static module's oracle).
 
     The state is ``V`` (n ODEs), and the channel gates for a system with channel neurons
-    (CHANNELS.md; they start at their steady state at ``V0``); ``I_ext`` and ``Vth`` are
+    (docs/channels.md; they start at their steady state at ``V0``); ``I_ext`` and ``Vth`` are
     interpolated linearly
     between grid points, as :func:`modworm.engine.scipy_reference.scipy_reference_neural`
     does for the graded model. Returns ``t``, ``V``, ``s`` (= σ(ΔV)), ``Vth`` on the grid.

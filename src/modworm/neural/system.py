@@ -82,7 +82,7 @@ class NervousSystem(eqx.Module):
         parameters, ablations), stored in result files. It is an :class:`Annotation`:
         it never causes recompilation and does not prevent stacking systems for vmap.
     channels:
-        Neurons with non-linear channels (CHANNELS.md): one :class:`ChannelGroup` per
+        Neurons with non-linear channels (docs/channels.md): one :class:`ChannelGroup` per
         membrane model and its neurons; empty in the base model. Add them with
         :meth:`with_channels`.
     """
@@ -371,7 +371,7 @@ class NervousSystem(eqx.Module):
 
     # ------------------------------------------------------------------ channels
     def with_channels(self, membranes: Mapping[str | Sequence[str], Membrane]) -> NervousSystem:
-        """A copy where some neurons have non-linear channels (CHANNELS.md).
+        """A copy where some neurons have non-linear channels (docs/channels.md).
 
         ``membranes`` maps a neuron name (or a tuple of names sharing one model) to a
         :class:`~modworm.neural.channels.Membrane`, e.g.

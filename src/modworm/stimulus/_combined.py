@@ -1,4 +1,5 @@
-"""Sum of several stimulation protocols."""
+"""Sum of several stimulation protocols (external currents add, paper SM §III;
+docs/stimulus.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Constant current into named neurons."""
+"""Constant current into named neurons (paper SM §III; docs/stimulus.md)."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """Voltage-gated channels: the ``Channel`` abstraction and a neuron's ``Membrane``.
 
-CHANNELS.md (variation 8.4 of MODEL.md): for a neuron with channels, the leak of Eq. 1
+docs/channels.md (variation 8.4 of MODEL.md): for a neuron with channels, the leak of Eq. 1
 is replaced by the neuron's own channel currents and the neuron uses its own
 capacitance::
 
@@ -10,7 +10,7 @@ A channel is a small equinox module with three roles (parameters are its array f
 
 * ``current_pA(V, gates)`` — its outward current (pA) at voltage ``V`` (mV);
 * the gate dynamics, *linear in the gates given V* (true of every gating model of
-  CHANNELS.md), given either as independent gates ``rates(V) -> {name: (x∞, τ)}``
+  docs/channels.md), given either as independent gates ``rates(V) -> {name: (x∞, τ)}``
   (:class:`Channel`) or as one coupled linear system ``dx/dt = M(V) x + c(V)``
   (:class:`CoupledChannel`, e.g. a Markov model);
 * from these the base classes derive ``steady_state(V)``, ``derivative(V, gates)`` (for
@@ -51,7 +51,7 @@ def param(value: float):
 
 
 def x_inf(v, a, b):
-    """``x∞(v; a, b) = (1 + tanh((v - a)/b))/2`` (CHANNELS.md)."""
+    """``x∞(v; a, b) = (1 + tanh((v - a)/b))/2`` (docs/channels.md)."""
     return 0.5 * (1.0 + jnp.tanh((v - a) / b))
 
 
@@ -154,7 +154,7 @@ class Leak(Channel):
 
 
 class Membrane(eqx.Module):
-    """A neuron model: its channels and capacitance (CHANNELS.md, first equation).
+    """A neuron model: its channels and capacitance (docs/channels.md, first equation).
 
     Attributes
     ----------
@@ -163,7 +163,7 @@ class Membrane(eqx.Module):
     capacitance_nF:
         The neuron's capacitance, or ``None`` to keep the network's (base 0.0015 nF).
     replaces_leak:
-        True (CHANNELS.md): the base leak ``G_c (V - E_c)`` of the neuron is removed (the
+        True (docs/channels.md): the base leak ``G_c (V - E_c)`` of the neuron is removed (the
         channels include their own leak). False: the channels add to the base leak.
     name:
         A label (e.g. ``"AWA"``), stored in result metadata.

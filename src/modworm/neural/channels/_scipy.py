@@ -34,7 +34,7 @@ def scipy_membrane(
     """Voltage (and flattened gates) of an isolated neuron on the times ``t_s``.
 
     ``V0_mV`` defaults to the membrane's resting voltage; the gates start at their
-    steady state there (CHANNELS.md). ``I_ext_pA(t)`` is the injected current.
+    steady state there (docs/channels.md). ``I_ext_pA(t)`` is the injected current.
     Returns ``{"V": (T,), "gates": (T, m)}``.
     """
     from scipy.integrate import solve_ivp

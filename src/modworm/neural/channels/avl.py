@@ -1,4 +1,4 @@
-"""AVL: action potentials of an enteric motor neuron — CHANNELS.md, section "AVL".
+"""AVL: action potentials of an enteric motor neuron — docs/channels.md, section "AVL".
 
 After Jiang, Chen, Xu, … & Zhen 2022, *A Hodgkin–Huxley-type model of C. elegans AVL
 neuron action potentials* (Nat. Commun. 13:2783, doi:10.1038/s41467-022-30452-z).
@@ -6,7 +6,7 @@ Seven channels: UNC-2, EGL-19, CCA-1 (Ca²⁺), SHL-1, EGL-36, EXP-2 (K⁺; EXP-
 Markov model), NCA (Na⁺ leak) and a leak; :func:`AVL` assembles them.
 
 Units: mV, s (the paper's ms converted), nS, pA, nF, rates 1/s; parameter names are
-CHANNELS.md's symbols.
+the symbols of docs/channels.md.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ __all__ = [
     "UNC2",
 ]
 
-#: AVL capacitance (CHANNELS.md ``C``), nF.
+#: AVL capacitance (docs/channels.md ``C``), nF.
 AVL_CAPACITANCE_nF = 5e-05
 
 F = Float[Array, ""]
@@ -235,7 +235,7 @@ class EXP2(CoupledChannel):
     r"""EXP-2 (ERG-like K⁺): :math:`I = g_{EXP2} O (v - v_K)`, 5-state Markov model.
 
     ``C1 ⇄ C2 ⇄ C3 ⇄ O ⇄ I`` with ``I = 1 - C1 - C2 - C3 - O`` eliminated, so the state
-    is ``(C1, C2, C3, O)`` and the equations of CHANNELS.md are ``x' = M(v) x + c(v)``.
+    is ``(C1, C2, C3, O)`` and the equations of docs/channels.md are ``x' = M(v) x + c(v)``.
     """
 
     g: F = param(3.1)
@@ -301,7 +301,7 @@ class NCA(Channel):
 
 
 def AVL(capacitance_nF: float = AVL_CAPACITANCE_nF, **channels) -> Membrane:
-    """The AVL neuron model of CHANNELS.md (Jiang et al. 2022).
+    """The AVL neuron model of docs/channels.md (Jiang et al. 2022).
 
     ``channels`` replaces any of the default channel modules by name (``unc2``,
     ``egl19``, ``cca1``, ``shl1``, ``egl36``, ``exp2``, ``nca``, ``leak``), e.g.

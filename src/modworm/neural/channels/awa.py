@@ -1,4 +1,4 @@
-"""AWA (AWAL, AWAR): calcium action potentials — CHANNELS.md, section "AWA".
+"""AWA (AWAL, AWAR): calcium action potentials — docs/channels.md, section "AWA".
 
 After Liu, Kidd, Dobosiewicz & Bargmann 2018, *C. elegans AWA olfactory neurons fire
 calcium-mediated all-or-none action potentials*, Cell 175:57–70,
@@ -7,7 +7,7 @@ with their five gates and the inward rectifier ``kir``), :class:`AWACalcium` (th
 EGL-19-like Ca²⁺ current with the coupled gates ``c1``, ``c2``) and a :class:`Leak`.
 :func:`AWA` assembles them with the AWA capacitance.
 
-Units: mV, s (the papers' ms converted), nS, pA, nF; parameter names are CHANNELS.md's
+Units: mV, s (the papers' ms converted), nS, pA, nF; parameter names are docs/channels.md's
 symbols.
 """
 
@@ -20,14 +20,14 @@ from modworm.neural.channels._base import Channel, CoupledChannel, Leak, Membran
 
 __all__ = ["AWA", "AWACalcium", "AWAPotassium", "AWA_CAPACITANCE_nF"]
 
-#: AWA capacitance (CHANNELS.md ``C``), nF.
+#: AWA capacitance (docs/channels.md ``C``), nF.
 AWA_CAPACITANCE_nF = 1.5e-05
 
 F = Float[Array, ""]
 
 
 class AWAPotassium(Channel):
-    r"""The K⁺ currents of AWA (CHANNELS.md, AWA, ``I_K``).
+    r"""The K⁺ currents of AWA (docs/channels.md, AWA, ``I_K``).
 
     .. math::
         I_K = (g_K w + g_{K7} slo2 + g_{K4} slo + g_{K6} + g_{K3} y_\infty (1 - bk)
@@ -40,10 +40,10 @@ class AWAPotassium(Channel):
 
     Notes
     -----
-    * CHANNELS.md does not define ``y∞``; it is read as the activation that ``bk``
+    * the source model (Liu et al. 2018) does not define ``y∞``; it is read as the activation that ``bk``
       relaxes to, ``y∞ = x∞(v; vb1, vb2)`` (an A-type current: instantaneous activation,
       inactivation ``1 - bk`` with time constant TbK).
-    * ``τkb = TKL + (TKH - TKL)(1 + tanh(v - vtk1)/vtk2)/2`` exactly as CHANNELS.md writes
+    * ``τkb = TKL + (TKH - TKL)(1 + tanh(v - vtk1)/vtk2)/2`` exactly as docs/channels.md writes
       it (``tanh`` of ``v - vtk1``, then divided by vtk2), so τkb stays within
       15 ± 0.6 s.
     """
@@ -108,7 +108,7 @@ class AWAPotassium(Channel):
 
 
 class AWACalcium(CoupledChannel):
-    r"""The Ca²⁺ current of AWA (CHANNELS.md, AWA, ``I_Ca``), coupled gates ``c1``, ``c2``.
+    r"""The Ca²⁺ current of AWA (docs/channels.md, AWA, ``I_Ca``), coupled gates ``c1``, ``c2``.
 
     .. math::
         I_{Ca} = g_{Ca}(c_1 + fac\,c_2)(v - v_{Ca})
@@ -161,7 +161,7 @@ def AWA(
     leak: Leak | None = None,
     capacitance_nF: float = AWA_CAPACITANCE_nF,
 ) -> Membrane:
-    """The AWA neuron model of CHANNELS.md (Liu et al. 2018): leak, K⁺ and Ca²⁺ channels.
+    """The AWA neuron model of docs/channels.md (Liu et al. 2018): leak, K⁺ and Ca²⁺ channels.
 
     Any channel can be given with other parameters, e.g.
     ``AWA(calcium=AWACalcium(gCa=0.12))``. The leak defaults to ``gL = 0.25`` nS,
