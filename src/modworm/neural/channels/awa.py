@@ -41,8 +41,8 @@ class AWAPotassium(Channel):
     Notes
     -----
     * the source model (Liu et al. 2018) does not define ``y∞``; it is read as the
-      activation that ``bk`` relaxes to, ``y∞ = x∞(v; vb1, vb2)`` (an A-type current: instantaneous activation,
-      inactivation ``1 - bk`` with time constant TbK).
+      activation that ``bk`` relaxes to, ``y∞ = x∞(v; vb1, vb2)`` (an A-type current:
+      instantaneous activation, inactivation ``1 - bk`` with time constant TbK).
     * ``τkb = TKL + (TKH - TKL)(1 + tanh(v - vtk1)/vtk2)/2`` exactly as docs/channels.md writes
       it (``tanh`` of ``v - vtk1``, then divided by vtk2), so τkb stays within
       15 ± 0.6 s.
