@@ -16,7 +16,7 @@ jax.config.update("jax_enable_x64", True)
 from modworm import experiments as ex  # noqa: E402
 from modworm.fitting.losses import make_loss  # noqa: E402
 from modworm.fitting.problem import FitProblem  # noqa: E402
-from modworm.fitting.scales import ConnectionScales  # noqa: E402
+from modworm.variations.scales import ConnectionScales  # noqa: E402
 
 dur = float(sys.argv[1])
 chunk = sys.argv[2]

@@ -17,7 +17,7 @@ import sys
 import numpy as np
 
 from modworm.analysis import eigenworm_error, load_eigenworm_basis, travelling_wave_coefficients
-from modworm.variations.compare import mean_ci
+from modworm.surveys.compare import mean_ci
 
 
 def main(argv: list[str]) -> int:

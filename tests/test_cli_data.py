@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from modworm.cli import CONNECTOME_NAMES, MUSCLE_MAP_NAMES, main
+from modworm.cli import main
+from modworm.cli.connectome import CONNECTOME_NAMES
+from modworm.cli.muscle_map import MUSCLE_MAP_NAMES
 from modworm.data import CONNECTOMES, DEFAULT_CONNECTOME
 from modworm.muscle import DEFAULT_MUSCLE_MAP, MUSCLE_MAPS, MuscleMap, load_muscle_map
 

@@ -165,7 +165,7 @@ def test_a_bad_scheduler_address_gives_the_form(argv, address, tmp_path, capsys)
 
 
 def test_scheduler_addresses_that_dask_takes_pass():
-    from modworm.experiments.backends import check_scheduler_address
+    from modworm.surveys.backends import check_scheduler_address
 
     for a in ("tcp://127.0.0.1:8786", "head:8786", "tls://h.example.org:8786",
               "tcp://[::1]:8786", "inproc://10.0.0.1/123/1"):  # fmt: skip
@@ -268,7 +268,7 @@ def test_end_line_finishes_an_open_progress_line_once(monkeypatch):
 def test_an_error_after_progress_starts_on_its_own_line(monkeypatch, capsys):
     import sys
 
-    import modworm.cli as cli
+    import modworm.cli.neurons as neurons_command
     from modworm._errors import ModwormError
     from modworm._progress import TextProgress
 
@@ -277,7 +277,7 @@ def test_an_error_after_progress_starts_on_its_own_line(monkeypatch, capsys):
         p(1.0, 14.0)
         raise ModwormError("something went wrong")
 
-    monkeypatch.setattr(cli, "_cmd_neurons", failing)
+    monkeypatch.setattr(neurons_command, "run", failing)
     assert main(["neurons"]) == 2
     err = capsys.readouterr().err
     assert "eta …\nmodworm: error: something went wrong" in err.replace(" \n", "\n")

@@ -13,15 +13,24 @@ kept so that every segment has four rows; its row is always zero.
 
 Nothing here reads files at import. :func:`canonical_name` without ``valid`` checks
 against the 279 neurons of :func:`modworm.data.catalogue`, which reads cect's data
-the first time it is called.
+the first time it is called. The spelling rules live in ``modworm/data/_naming.py``
+(the data files are named by them); this module adds the catalogue as the default.
 """
 
 from __future__ import annotations
 
-import re
 from collections.abc import Iterable
 
-from modworm._errors import NEURON_LISTING, UnknownNameError, name_hint
+from modworm.data import catalogue
+from modworm.data._naming import (
+    MUSCLE_NAMES,
+    MUSCLE_QUADRANTS,
+    NUMBERED_CLASSES,
+    canonical_muscle_name,
+    cect_name,
+    two_digit_name,
+)
+from modworm.data._naming import canonical_name as _canonical_name
 
 __all__ = [
     "MUSCLE_NAMES",
@@ -32,83 +41,6 @@ __all__ = [
     "cect_name",
     "two_digit_name",
 ]
-
-#: Neuron classes whose members are numbered along the body (VA1..VA12, DD1..DD6, ...).
-NUMBERED_CLASSES: tuple[str, ...] = ("VA", "VB", "VC", "VD", "DA", "DB", "DD", "AS")
-
-#: Muscle quadrants in the order used within each segment of :data:`MUSCLE_NAMES`.
-MUSCLE_QUADRANTS: tuple[str, ...] = ("MDL", "MDR", "MVL", "MVR")
-
-#: The 96 body-wall muscle names in segment-major order: MDL01, MDR01, MVL01, MVR01, MDL02, ...
-MUSCLE_NAMES: tuple[str, ...] = tuple(
-    f"{quadrant}{segment:02d}" for segment in range(1, 25) for quadrant in MUSCLE_QUADRANTS
-)
-
-_NUMBERED = re.compile(r"^(" + "|".join(NUMBERED_CLASSES) + r")0*([0-9]+)$", re.IGNORECASE)
-_MUSCLE = re.compile(r"^(MDL|MDR|MVL|MVR)0*([0-9]+)$", re.IGNORECASE)
-
-
-def two_digit_name(name: str) -> str:
-    """Spell a neuron name in modworm's form, without checking that the neuron exists.
-
-    Parameters
-    ----------
-    name : str
-        A neuron name such as ``"VB1"``, ``"vb01"`` or ``"AVAL"``.
-
-    Returns
-    -------
-    str
-        For a numbered class (:data:`NUMBERED_CLASSES`): upper case with a two-digit
-        number (``"VB1"`` → ``"VB01"``). Any other name is returned stripped of
-        surrounding spaces but otherwise unchanged.
-    """
-    if not isinstance(name, str):
-        raise UnknownNameError(f"a neuron name must be a string; got {name!r}.")
-    s = name.strip()
-    m = _NUMBERED.match(s)
-    if m:
-        return f"{m.group(1).upper()}{int(m.group(2)):02d}"
-    return s
-
-
-def cect_name(name: str) -> str:
-    """The spelling cect (and most datasets) use: numbered classes without a leading zero.
-
-    Parameters
-    ----------
-    name : str
-        A neuron name in either spelling (``"VB01"`` or ``"VB1"``).
-
-    Returns
-    -------
-    str
-        ``"VB01"`` → ``"VB1"``, ``"AS11"`` → ``"AS11"``; other names unchanged (upper
-        case for numbered classes).
-    """
-    s = two_digit_name(name)
-    m = _NUMBERED.match(s)
-    if m:
-        return f"{m.group(1)}{int(m.group(2))}"
-    return s
-
-
-def _lookup(spelled: str, original: str, valid: Iterable[str], what: str) -> str:
-    valid = tuple(valid)
-    if spelled in valid:
-        return spelled
-    by_upper = {v.upper(): v for v in valid}
-    hit = by_upper.get(spelled.upper())
-    if hit is not None:
-        return hit
-    if what == "neuron":
-        listing = NEURON_LISTING
-    elif what == "body-wall muscle":
-        listing = "the 96 names are modworm.anatomy.MUSCLE_NAMES (MDL01 … MVR24)"
-    else:
-        listing = ""
-    hint = name_hint(spelled, valid, what=f"{what} name", listing=listing)
-    raise UnknownNameError(f"unknown {what} {original!r}; {hint}")
 
 
 def canonical_name(name: str, valid: Iterable[str] | None = None, *, what: str = "neuron") -> str:
@@ -137,34 +69,5 @@ def canonical_name(name: str, valid: Iterable[str] | None = None, *, what: str =
         ``unknown neuron 'AVAX'; did you mean 'AVAL', 'AVAR', ...?``.
     """
     if valid is None:
-        from modworm.data import catalogue  # lazy: reading cect data is not free
-
-        valid = catalogue().names
-    return _lookup(two_digit_name(name), name, valid, what)
-
-
-def canonical_muscle_name(name: str) -> str:
-    """The canonical name of a body-wall muscle (``"mdl1"`` → ``"MDL01"``).
-
-    Parameters
-    ----------
-    name : str
-        A muscle name such as ``"MVR7"``, ``"mvr07"`` or ``"MDL24"``.
-
-    Returns
-    -------
-    str
-        An entry of :data:`MUSCLE_NAMES`.
-
-    Raises
-    ------
-    UnknownNameError
-        If the name is not one of the 96 body-wall muscles; lists the closest names.
-    """
-    if not isinstance(name, str):
-        raise UnknownNameError(f"a muscle name must be a string; got {name!r}.")
-    s = name.strip()
-    m = _MUSCLE.match(s)
-    if m:
-        s = f"{m.group(1).upper()}{int(m.group(2)):02d}"
-    return _lookup(s, name, MUSCLE_NAMES, "body-wall muscle")
+        valid = catalogue().names  # read from the packaged files on first use
+    return _canonical_name(name, valid, what=what)

@@ -207,7 +207,7 @@ def bench_ensemble(
     """Batched ensembles: N closed-loop runs with ±``noise`` noise, beside one run.
 
     The run is ``scenario_name`` (default the gentle posterior touch, feedback on) for
-    ``duration_s``; the variants are :func:`~modworm.experiments.ensemble.noise_variants`
+    ``duration_s``; the variants are :func:`~modworm.surveys.variant_lists.noise_variants`
     on ``what`` (default per-connection weights, so every variant has its own matrices:
     the costly case; ``stimulus`` keeps them shared). For each N a first run of 1 s
     compiles the batched programs (they do not depend on the duration) and is reported
@@ -225,7 +225,7 @@ def bench_ensemble(
     ``peak_rss_mib`` (the process's peak resident memory so far).
     """
     from modworm.experiments import run, scenario
-    from modworm.experiments.ensemble import Ensemble, noise_variants
+    from modworm.surveys import Ensemble, noise_variants
 
     base = scenario(scenario_name).with_overrides({"duration_s": float(duration_s)})
     short = base.with_overrides({"duration_s": 1.0})

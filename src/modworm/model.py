@@ -5,6 +5,11 @@ A :class:`WormModel` is a value made of systems (Module ⊂ System ⊂ Model, pa
 change one part with :meth:`WormModel.replace` or ``eqx.tree_at``, build the paper's base
 model with :func:`default_model`, and simulate it with the loops of :mod:`modworm.engine`
 (:func:`~modworm.engine.simulate_model`, :func:`~modworm.engine.inverse_integration`).
+
+A run spec builds its model with :func:`modworm.experiments.build` from the same
+choices (:data:`FLUIDS`, :data:`MUSCLE_MODULES`); :func:`default_model` is the model of
+the default spec with its four choices set (``tests/model/test_default_model.py``
+checks that the two agree, array for array).
 """
 
 from __future__ import annotations
@@ -16,10 +21,22 @@ import equinox as eqx
 import numpy as np
 
 from modworm._errors import ModwormError
-from modworm.data._sources import DEFAULT_CONNECTOME
-from modworm.muscle._named import DEFAULT_MUSCLE_MAP
+from modworm._jax import ensure_x64
+from modworm._names import DEFAULT_CONNECTOME, DEFAULT_MUSCLE_MAP
+from modworm.body import Body, Fluid
+from modworm.data import load_connectome
+from modworm.feedback import ProprioceptiveFeedback
+from modworm.muscle import CalciumMuscles, StaticMuscles, load_muscle_map
+from modworm.neural import NervousSystem
 
-__all__ = ["WormModel", "default_model"]
+__all__ = ["FLUIDS", "MUSCLE_MODULES", "WormModel", "default_model"]
+
+#: The fluids by the name a run spec gives (``model.environment.fluid``; MODEL.md §5).
+FLUIDS = {"agar": Fluid.agar, "water": Fluid.water}
+
+#: The muscle activation modules by the name a run spec gives (``model.muscles``;
+#: MODEL.md §4): the static reference map and calcium dynamics.
+MUSCLE_MODULES = {"static": StaticMuscles, "calcium": CalciumMuscles}
 
 
 class WormModel(eqx.Module):
@@ -109,24 +126,19 @@ def default_model(
     feedback:
         False for no proprioception.
     """
-    from modworm._jax import ensure_x64
-    from modworm.body import Body, Fluid
-    from modworm.data import load_connectome
-    from modworm.feedback import ProprioceptiveFeedback
-    from modworm.muscle import StaticMuscles, load_muscle_map
-    from modworm.neural import NervousSystem
-
     ensure_x64()  # every model array float64, even when this is the first JAX call
 
-    if environment not in ("agar", "water"):
-        raise ModwormError(f"environment must be 'agar' or 'water'; got {environment!r}.")
+    if environment not in FLUIDS:
+        raise ModwormError(
+            f"environment must be {' or '.join(repr(f) for f in FLUIDS)}; got {environment!r}."
+        )
     system = NervousSystem.from_connectome(load_connectome(connectome))
     mm = load_muscle_map(muscle_map).reorder(system.neurons)
-    fluid = {"agar": Fluid.agar, "water": Fluid.water}[environment]()
+    fluid = FLUIDS[environment]()
     return WormModel(
         nervous_system=system,
         muscle_map=mm,
-        muscles=StaticMuscles(mm),
+        muscles=MUSCLE_MODULES["static"](mm),
         body=Body(fluid=fluid),
         feedback=ProprioceptiveFeedback(mm) if feedback else None,
     )

@@ -195,7 +195,7 @@ def test_force_balance_of_a_dataset_uses_the_side_coordinate():
 def test_survey_metrics_count_backward_bouts_of_one_second():
     """The store's ``backward_bouts``/``backward_s``: a trial whose mean speed over the
     window is forward still counts as moving backward for >= 1 s (Section 3.6.1)."""
-    from modworm.experiments.measure import measure
+    from modworm.surveys.measure import measure
 
     t = np.arange(0, 14, DT)
     v = np.where((t > 6) & (t < 8), -0.1, 0.2)  # 2 s backward inside 2–14 s

@@ -152,6 +152,10 @@ def test_sincos_matches_numpy_and_differentiates_exactly():
 
     x = np.concatenate([np.linspace(-60.0, 60.0, 200_001), [0.0, -0.0, 1e4, -1e4, np.pi / 4]])
     s, c = jax.jit(sincos)(jnp.asarray(x))
+    # Both within 1 ulp of the exact value: fdlibm's scheme (kernels < 2^-58, Cody-Waite
+    # reduction exact to far below that for |x| <= 1e4) and NumPy's float64 sin/cos (1 ulp
+    # in NumPy's accuracy tests, umath-validation-set-sin/cos.csv). 1 ulp of |value| < 1
+    # is <= 2^-53, so |sincos - numpy| <= 2 * 2^-53 = 2.2e-16 < 3e-16 (measured: 1.1e-16).
     np.testing.assert_allclose(np.asarray(s), np.sin(x), rtol=0, atol=3e-16)
     np.testing.assert_allclose(np.asarray(c), np.cos(x), rtol=0, atol=3e-16)
     ds = jax.vmap(jax.grad(lambda v: sincos(v)[0]))(jnp.asarray(x[:1000]))

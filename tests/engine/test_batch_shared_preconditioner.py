@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 from modworm.experiments import scenario
-from modworm.experiments.ensemble import Ensemble, ablation_variants, noise_variants
+from modworm.surveys.ensemble import Ensemble
+from modworm.surveys.variant_lists import ablation_variants, noise_variants
 
 OUT = ("V", "s", "muscle_force")
 

@@ -50,7 +50,8 @@ def test_sigterm_is_an_interrupt_too():
 
 def test_interrupt_in_progress_callback_of_startup_is_kept():
     def progress(done, total):
-        raise KeyboardInterrupt
+        if done > 0:  # progress(0, total) comes before the first chunk (compiling…)
+            raise KeyboardInterrupt
 
     def fine(carry, start, length):
         return 0, {"a": np.arange(start + 1, start + length + 1, dtype=float)[:, None]}

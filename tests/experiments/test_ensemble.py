@@ -16,14 +16,9 @@ import pytest
 
 from modworm._errors import ModwormError
 from modworm.experiments import run, scenario
-from modworm.experiments.ensemble import (
-    Ensemble,
-    ablation_variants,
-    cross,
-    member,
-    noise_variants,
-    seed_variants,
-)
+from modworm.surveys.ensemble import Ensemble
+from modworm.surveys.ensemble_dataset import member
+from modworm.surveys.variant_lists import ablation_variants, cross, noise_variants, seed_variants
 
 NEURAL_RTOL = 1e-9
 BODY_RTOL = 1e-9
@@ -80,7 +75,7 @@ def test_batched_equals_one_by_one(mixed):
         err = _rel(b, s)
         assert err < BODY_RTOL_1S, f"variant {i} body state to 1 s: {err:.2e}"
         v_batch = float(ds.mean_speed_bl_s.values[i])
-        from modworm.experiments.measure import measure
+        from modworm.surveys.measure import measure
 
         v_single = measure(single)["mean_speed_bl_s"]
         assert abs(v_batch - v_single) < 1e-6 * abs(v_single), (v_batch, v_single)
@@ -251,7 +246,7 @@ def test_ensemble_without_flags_runs_the_specs_meta_ensemble(capsys):
     [meta.ensemble] (Fig. 7B: 10 trials, ±10 % on the stimulus amplitude)."""
     import argparse
 
-    from modworm._cli_ensemble import variants_from_args
+    from modworm.cli.ensemble import variants_from_args
     from modworm.experiments import scenario
 
     base = scenario("pulse-forward")

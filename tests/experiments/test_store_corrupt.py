@@ -22,20 +22,14 @@ import pytest
 
 from modworm._errors import ModwormError
 from modworm.cli import main
-from modworm.experiments import (
-    ResultStore,
-    StoreError,
-    ablation_survey,
-    run_survey,
-    scenario,
-    summarize,
-)
+from modworm.experiments import scenario
+from modworm.surveys import ResultStore, StoreError, ablation_survey, run_survey, summarize
 
 BASE = scenario("gentle-posterior").with_overrides({"duration_s": 1.0})
 #: The command line of the same survey as :func:`_real_survey` (same fingerprint).
 CLI_SURVEY = ["survey", "ablation", "gentle-posterior", "--targets", "AVA", "--duration", "1",
               "--seed", "2"]  # fmt: skip
-LOGGER = "modworm.experiments.store"
+LOGGER = "modworm.surveys.store"
 
 
 @pytest.fixture(scope="module")

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from modworm._errors import ModwormError
-from modworm.experiments import (
+from modworm.experiments import scenario
+from modworm.surveys import (
     ResultStore,
     StoreError,
     Survey,
@@ -20,10 +21,9 @@ from modworm.experiments import (
     grid_survey,
     line_search,
     noise_survey,
-    scenario,
     summarize,
 )
-from modworm.experiments.survey import (
+from modworm.surveys.survey import (
     bilateral_pairs,
     connected_neurons,
     expand_names,
@@ -211,8 +211,8 @@ def test_store_refuses_another_survey_duplicates_and_a_second_writer(tmp_path):
 
 
 def test_summarize_columns_groups_and_bars(tmp_path):
-    from modworm.experiments.results import group_summary, summary_text
-    from modworm.plot import velocity_bars
+    from modworm.surveys import velocity_bars
+    from modworm.surveys.results import group_summary, summary_text
 
     s = ablation_survey(BASE, targets="AVA", random_pairs_n=3, seed=1)
     with ResultStore.open(tmp_path / "st", s) as st:
@@ -245,7 +245,7 @@ def summarize_without_control(tmp_path, s: Survey):
 def test_backend_options_and_missing_dask(monkeypatch):
     import sys
 
-    from modworm.experiments import DaskBackend, LocalBackend, ProcessPoolBackend, make_backend
+    from modworm.surveys import DaskBackend, LocalBackend, ProcessPoolBackend, make_backend
 
     assert isinstance(make_backend(), LocalBackend)
     assert isinstance(make_backend(workers=2), ProcessPoolBackend)

@@ -14,7 +14,8 @@ import time
 import pytest
 
 from modworm.cli import main
-from modworm.experiments import (
+from modworm.experiments import scenario
+from modworm.surveys import (
     LocalBackend,
     ProcessPoolBackend,
     ResultStore,
@@ -22,7 +23,6 @@ from modworm.experiments import (
     Variant,
     WeightNoise,
     run_survey,
-    scenario,
 )
 
 BASE = scenario("gentle-posterior").with_overrides({"duration_s": 1.0})
@@ -149,7 +149,7 @@ def test_process_pool_equals_serial(serial_rows, tmp_path, jax_cache, monkeypatc
 
 def test_dask_local_cluster_equals_serial(serial_rows, tmp_path, jax_cache, monkeypatch):
     distributed = pytest.importorskip("distributed", reason="pip install 'modworm[cluster]'")
-    from modworm.experiments import DaskBackend
+    from modworm.surveys import DaskBackend
 
     _, rows = serial_rows
     for var in _BLAS_THREAD_VARS:  # what the nanny sets in its workers (and leaves here)
@@ -204,7 +204,7 @@ def test_results_summarize_cli_columns(serial_rows, tmp_path, capsys):
 
 
 def test_line_search_rounds_run_and_resume(tmp_path):
-    from modworm.experiments import line_search
+    from modworm.surveys import line_search
 
     ls = line_search(BASE, "model.muscle.gain_per_mV", low=10.0, high=20.0, points=3, rounds=2)
     first = run_survey(ls, tmp_path / "ls", max_runs=2)  # stopped inside round 0

@@ -7,7 +7,8 @@ import pytest
 
 from modworm._errors import ModwormError
 from modworm.cli import main
-from modworm.experiments import ResultStore, RunSpec, grid_survey, scenario
+from modworm.experiments import RunSpec, scenario
+from modworm.surveys import ResultStore, grid_survey
 
 
 def test_grid_survey_reads_meta_sweep_of_feedback_delay():

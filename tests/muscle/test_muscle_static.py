@@ -38,6 +38,8 @@ def test_forces_by_hand():
     expected = np.zeros(48)
     expected[0] = 6000 * _A(0.05 + 0.05)  # dorsal 1: MDL01 = 0.1 - 0.05, MDR01 = 0.05
     expected[24 + 1] = 6000 * _A(0.6)  # ventral 2: MVL02 = 0.6, MVR02 = -0.6 -> 0
+    # no transcendental function: 6000 (gc)^2 / (1 + (gc)^2) is <= 6 rounded operations on
+    # positive values per side (each <= u = 2^-53 relative), so <= 12u ≈ 1.3e-15 < 1e-14
     np.testing.assert_allclose(F, expected, rtol=1e-14)
 
 

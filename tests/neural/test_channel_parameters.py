@@ -87,7 +87,7 @@ def test_preset_names_match_the_constructors():
         assert keywords <= set(names)  # AWA's keywords; AVL takes **channels
         assert len(names) == len(make().channels)
     assert preset_parameter_names("AVL")["shl1"][0] == "g"
-    from modworm.experiments.spec import _CHANNEL_PRESETS
+    from modworm.experiments._spec_model import _CHANNEL_PRESETS
 
     assert _CHANNEL_PRESETS == tuple(PRESETS)
 
@@ -232,7 +232,7 @@ def test_ensemble_builds_one_system_per_channel_parameters():
     """Variants that differ only in channel parameters get their own nervous systems
     (the ensemble's cache of built systems is keyed on them)."""
     from modworm.experiments import scenario
-    from modworm.experiments.ensemble import _Models
+    from modworm.surveys.ensemble import _Models
 
     base = scenario("forward").with_overrides({"model.channels": ["AVL"], "duration_s": 0.1})
     other = base.with_overrides({"model.channel_parameters": {"AVL": {"shl1": {"g": 0.0}}}})

@@ -181,6 +181,8 @@ def test_leak_current_formula_and_terms():
     G, E = jnp.array([0.01, 0.02]), jnp.array([-35.0, -60.0])
     leak = LeakCurrent(conductance_nS=G, reversal_mV=E)
     V = jnp.array([10.0, -70.0])
+    # V - E is exact for these values (45, -10); one rounded product on each side:
+    # <= 2u = 2.2e-16 relative (u = 2^-53) < 1e-15
     np.testing.assert_allclose(leak.current_pA(V), [0.01 * 45.0, 0.02 * -10.0], rtol=1e-15)
     assert leak.matrix_nS() is None
     np.testing.assert_allclose(leak.diagonal_nS() * V - leak.offset_pA(), leak.current_pA(V))
@@ -254,7 +256,11 @@ def test_gap_junction_current_is_antisymmetric_and_conserves_charge(varshney):
 def test_gap_junction_pair_and_self_junction():
     W = jnp.array([[0.7, 0.3], [0.3, 0.0]])  # a self-junction on neuron 0 carries no current
     I = np.asarray(GapJunctions(weights_nS=W).current_pA(jnp.array([10.0, -5.0])))
-    np.testing.assert_allclose(I, [0.3 * 15.0, -0.3 * 15.0], rtol=1e-15)
+    # the package computes rowsum·V - W@V (u = 2^-53): for neuron 0, 1.0·10 - (0.7·10 +
+    # 0.3·(-5)) = 10 - 5.5, errors <= 10u (row sum) + 10u + 7u + 1.5u + 5.5u + 4.5u
+    # (products, sums, difference) = 38.5u absolute, 8.6u relative to 4.5; the expected
+    # value is one product (<= u): <= 9.6u = 1.07e-15 -> 2e-15 (neuron 1: <= 3u)
+    np.testing.assert_allclose(I, [0.3 * 15.0, -0.3 * 15.0], rtol=2e-15)
     with pytest.raises(ValueError, match="square"):
         GapJunctions(weights_nS=jnp.ones((2, 3)))
 
@@ -356,6 +362,8 @@ def test_activity_stays_within_its_bounds():
             s = syn.advance_activity(s, dV, dt)
             assert np.all(np.asarray(s) >= 0.0) and np.all(np.asarray(s) <= upper * (1 + 1e-15))
     s_top = syn.advance_activity(jnp.full(3, 0.0), jnp.full(3, 1e6), 100.0)
+    # e^(-k·100 s) underflows to 0 and σ(huge) = 1, so s = a_r/(a_r + a_d): <= 2 roundings
+    # per side (u = 2^-53 each), <= 4u = 4.4e-16 relative < 1e-14
     np.testing.assert_allclose(np.asarray(s_top), upper, rtol=1e-14)
 
 

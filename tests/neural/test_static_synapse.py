@@ -47,6 +47,11 @@ def test_activity_is_the_sigmoid_of_the_displacement():
     dV = jnp.array([-30.0, 0.0, 12.5])
     want = 1.0 / (1.0 + np.exp(-0.125 * np.asarray(dV)))
     got = sysm.synapse.advance_activity(jnp.zeros(3), dV, 0.005)
+    # 1/(1 + e^(-kΔV)), u = 2^-53: exp within 1 ulp in NumPy (its accuracy tests) and
+    # within 2 ulp of NumPy's in XLA (measured on |x| <= 40; allowed 3), so <= 4u each,
+    # then + 1 and 1/· add <= 2u (1 + e^x >= e^x, no cancellation): <= 6u per side,
+    # 12u ≈ 1.3e-15 relative < 1e-14, whichever way XLA rewrites the logistic (a tanh
+    # form: 9 ulp of tanh, <= 20u).
     np.testing.assert_allclose(got, want, rtol=1e-14)
     neg = with_static_synapses(toy(), slope_per_mV=-0.125)
     np.testing.assert_allclose(
@@ -63,7 +68,10 @@ def test_same_weights_and_reversal_and_resting_terms():
     np.testing.assert_array_equal(sysm.synapse.reversal_mV, base.synapse.reversal_mV)
     W, E = np.asarray(base.synapse.weights_nS), np.asarray(base.synapse.reversal_mV)
     d, b = sysm.synapse.resting_terms()
-    # rest at ΔV = 0: s = σ(0) = 1/2; self-synapses out of d, in b (base convention)
+    # rest at ΔV = 0: s = σ(0) = 1/2; self-synapses out of d, in b (base convention).
+    # Sums of 3 terms times 1/2 (exact): <= 2 roundings per sum on each side, relative to
+    # the sum of |terms| (no sign change in W, 2 of 3 terms of W·E share a sign here):
+    # <= 4u·3 ≈ 1.3e-15 < 1e-14 (u = 2^-53)
     np.testing.assert_allclose(d, 0.5 * (W.sum(1) - np.diag(W)), rtol=1e-14)
     np.testing.assert_allclose(b, 0.5 * (W * E).sum(1), rtol=1e-14)
     kept = with_static_synapses(base)  # default: the base model's s_eq and Vth

@@ -43,6 +43,13 @@ def test_smooth_step_matches_formula():
     s = SmoothStep(("AVBL",), a, b, ts, r)
     th = np.tanh((T - ts) / r)
     expected = a * (0.5 - th / 2) + b * (0.5 + th / 2)
+    # u = 2^-53. NumPy's tanh: 2 ulp (its accuracy tests) <= 2u, plus 0.9u from the two
+    # roundings of its argument (|z| sech^2 z <= 0.45): |δth| <= 2.9u, which the formula
+    # above turns into (a + b)/2 |δth| + 3u·I <= 1160u + 3u·I. The package computes
+    # a σ(-x) + b σ(x) through XLA's logistic, which may go through tanh (XLA's float64
+    # tanh: within 7 ulp of NumPy's here, allowed 9): (b - a)/2 · 9u = 2700u + 3u·I.
+    # With I >= a = 100 pA: <= (3860 + 600)u / 100 = 45u ≈ 5e-15 relative < 1e-14
+    # (measured: 2.3e-15).
     np.testing.assert_allclose(np.asarray(s.current_pA(T))[:, 0], expected, rtol=1e-14)
     np.testing.assert_allclose(np.asarray(s.current_pA(ts)), [(a + b) / 2])
 
@@ -60,6 +67,11 @@ def test_periodic_matches_formula():
     s = Periodic(("AVAL", "AVAR"), 50.0, 0.5, 2.0, phase_rad=0.3)
     expected = 50.0 * (1 + 0.5 * np.sin(2 * np.pi * T / 2.0 + 0.3))
     out = np.asarray(s.current_pA(T))
+    # The package evaluates the same argument with the same operations in the same order
+    # (2π·t / period + phase), so it is the same double; sin is within 1 ulp in NumPy and
+    # in XLA (which calls the C library for float64 sin): |δsin| <= 2u (u = 2^-53), times
+    # 50 · 0.5 = 25 pA, plus <= 3 roundings of values <= 75 pA on each side (450u):
+    # <= 500u ≈ 5.6e-14 pA, relative to I >= 25 pA: 2.2e-15 < 1e-14.
     np.testing.assert_allclose(out[:, 0], expected, rtol=1e-14)
     np.testing.assert_allclose(out[:, 1], expected, rtol=1e-14)
 

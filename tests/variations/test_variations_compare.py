@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from modworm.variations.compare import (
+from modworm.surveys.compare import (
     COLUMNS,
     PAPER_TABLE1,
     TRIAL_COLUMNS,

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from modworm.experiments import RunSpec
+from modworm.experiments._spec_model import _VARIATION_NAMES
 from modworm.experiments._validate import SpecError
 from modworm.experiments.build import build_nervous_system
-from modworm.experiments.spec import _VARIATION_NAMES
 from modworm.neural.static_synapse import StaticSynapses
 from modworm.variations import variation_names
 

@@ -43,13 +43,13 @@ from pathlib import Path
 import numpy as np
 
 from modworm._errors import ModwormError, UnknownNameError
+from modworm.data._catalogue import catalogue
 from modworm.data._connectome import Connectome
 
 __all__ = [
     "ADJUSTED_CONNECTOMES",
     "Adjustment",
     "Adjustments",
-    "adjusted_connectome",
     "adjustments_between",
     "read_adjustments",
 ]
@@ -198,8 +198,6 @@ def format_adjustments(adj: Adjustments) -> str:
 
 def parse_adjustments(text: str, where: str) -> Adjustments:
     """Read the file text of a set of adjustments; errors name ``where`` and the line."""
-    from modworm.data._catalogue import catalogue
-
     cat = catalogue()
     lines = text.splitlines()
     if not lines or lines[0].strip() != FORMAT_LINE:
@@ -286,16 +284,3 @@ def packaged_adjustments(name: str) -> Adjustments:
             f"{where}: header names {adj.name!r} on {adj.base!r}; reinstall modworm."
         )
     return adj
-
-
-@functools.cache
-def adjusted_connectome(name: str) -> Connectome:
-    """An adjusted connectome by name (``varshney2011-adjusted``, ``cook2019-adjusted``)."""
-    from modworm.data._sources import load_connectome
-
-    if name not in ADJUSTED_CONNECTOMES:
-        raise UnknownNameError(
-            f"unknown adjusted connectome {name!r}; valid: {', '.join(ADJUSTED_CONNECTOMES)}."
-        )
-    adj = packaged_adjustments(name)
-    return adj.apply(load_connectome(adj.base))

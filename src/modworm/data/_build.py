@@ -26,9 +26,9 @@ from pathlib import Path
 import numpy as np
 
 from modworm._errors import ModwormError
-from modworm.anatomy import MUSCLE_NAMES, two_digit_name
 from modworm.data import _cect
 from modworm.data._cect import SourceDirs
+from modworm.data._naming import MUSCLE_NAMES, two_digit_name
 
 __all__ = [
     "OUTPUT_FILES",

@@ -11,7 +11,7 @@ from typing import Literal
 import numpy as np
 
 from modworm._errors import ModwormError, UnknownNameError
-from modworm.anatomy import canonical_name, two_digit_name
+from modworm.data._naming import canonical_name, two_digit_name
 from modworm.data._packaged import packaged_csv, source_version
 
 __all__ = ["GROUPS", "Group", "NeuronCatalogue", "catalogue"]

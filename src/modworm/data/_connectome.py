@@ -14,7 +14,8 @@ from typing import Literal
 import numpy as np
 
 from modworm._errors import ModwormError, UnknownNameError
-from modworm.anatomy import canonical_name, two_digit_name
+from modworm.data._catalogue import catalogue
+from modworm.data._naming import canonical_name, two_digit_name
 from modworm.io._files import load_npz, save_npz_atomic
 
 __all__ = ["Connectome"]
@@ -350,8 +351,6 @@ class Connectome:
         UnknownNameError
             If a neuron is not one of the model's 279 neurons (lists the closest names).
         """
-        from modworm.data._catalogue import catalogue
-
         p = Path(path)
         where = f"connectome file {str(p)!r}"
         z = load_npz(p, what="connectome file", required=("neurons", "gap", "syn"))

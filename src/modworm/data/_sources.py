@@ -15,10 +15,11 @@ from typing import Literal, NamedTuple
 import numpy as np
 
 from modworm._errors import ModwormError, UnknownNameError, closest_names
-from modworm.anatomy import MUSCLE_NAMES
-from modworm.data._adjustments import ADJUSTED_CONNECTOMES, adjusted_connectome
+from modworm._names import CONNECTOMES, DEFAULT_CONNECTOME
+from modworm.data._adjustments import ADJUSTED_CONNECTOMES, packaged_adjustments
 from modworm.data._catalogue import catalogue
 from modworm.data._connectome import Connectome
+from modworm.data._naming import MUSCLE_NAMES
 from modworm.data._packaged import packaged_csv, source_version, sources
 
 __all__ = [
@@ -30,18 +31,6 @@ __all__ = [
 ]
 
 ConnectomeName = Literal["varshney2011-adjusted", "cook2019-adjusted", "varshney2011", "cook2019"]
-
-#: Names accepted by :func:`load_connectome` (besides a path to a ``.npz`` file). The
-#: ``-adjusted`` ones are the paper's base-model connectomes (``_adjustments.py``).
-CONNECTOMES: tuple[str, ...] = (
-    "varshney2011-adjusted",
-    "cook2019-adjusted",
-    "varshney2011",
-    "cook2019",
-)
-
-#: The connectome of the paper's base model, the default everywhere.
-DEFAULT_CONNECTOME = "varshney2011-adjusted"
 
 VARSHNEY_FILE = "varshney2011.csv"
 COOK2019_FILE = "cook2019.csv"
@@ -168,6 +157,17 @@ def _named(name: str) -> Connectome:
         inhibitory=cat.inhibitory,
         provenance=prov,
     )
+
+
+@functools.cache
+def adjusted_connectome(name: str) -> Connectome:
+    """An adjusted connectome by name (``varshney2011-adjusted``, ``cook2019-adjusted``)."""
+    if name not in ADJUSTED_CONNECTOMES:
+        raise UnknownNameError(
+            f"unknown adjusted connectome {name!r}; valid: {', '.join(ADJUSTED_CONNECTOMES)}."
+        )
+    adj = packaged_adjustments(name)
+    return adj.apply(load_connectome(adj.base))
 
 
 def load_connectome(

@@ -7,10 +7,15 @@ from collections.abc import Callable
 
 import numpy as np
 
+from modworm._errors import SimulationBlowUpError, SimulationInterrupted, Terminated
+from modworm.engine.result import save_with_fallback
+
 __all__ = [
     "Interrupted",
     "first_nonfinite",
+    "interrupt_status",
     "report_blowup",
+    "report_failure",
     "report_interrupt",
     "run_in_chunks",
     "run_with_startup",
@@ -152,8 +157,6 @@ def _save_partial(ds, path):
     """Save a partial result where asked, else next to the working directory."""
     if path is None:
         return None, None
-    from modworm.engine.result import save_with_fallback
-
     try:
         return save_with_fallback(ds, path)
     except OSError as e:
@@ -165,8 +168,6 @@ def report_blowup(ds, *, time_s: float, where: str, blowup_path, throw: bool, hi
 
     ``ds`` holds the grid steps computed before the failure.
     """
-    from modworm._errors import SimulationBlowUpError
-
     saved, why = _save_partial(ds, blowup_path)
     n = ds.sizes["time"]
     msg = (
@@ -188,8 +189,6 @@ def report_interrupt(ds, *, failure, dt_s: float, total_s: float, blowup_path):
     ``ds`` holds the grid steps completed before the signal; its ``status`` says
     ``"interrupted at t = … s"``.
     """
-    from modworm._errors import SimulationInterrupted, Terminated
-
     exc = failure[1].exc
     signal_name = "SIGTERM" if isinstance(exc, Terminated) else "SIGINT"
     time_s = float(ds.time[-1]) if ds.sizes.get("time", 0) else 0.0
@@ -208,10 +207,21 @@ def report_interrupt(ds, *, failure, dt_s: float, total_s: float, blowup_path):
 
 def interrupt_status(failure, dt_s: float) -> str:
     """The ``status`` attribute of an interrupted run."""
-    from modworm._errors import Terminated
-
     how = "SIGTERM" if isinstance(failure[1].exc, Terminated) else "Ctrl-C"
     return f"interrupted ({how}) at t = {failure[0] * dt_s:.4f} s: partial result"
+
+
+def report_failure(ds, failure, plan, *, where: str, time_s: float, blowup_path, throw, hint):
+    """After a run of ``plan`` that ended with ``failure`` (or None): raise
+    :class:`~modworm._errors.SimulationInterrupted` for an interrupt, report a blow-up
+    (:func:`report_blowup`); nothing after a complete run."""
+    if failure is None:
+        return
+    if isinstance(failure[1], Interrupted):
+        report_interrupt(
+            ds, failure=failure, dt_s=plan.dt_s, total_s=plan.duration_s, blowup_path=blowup_path
+        )
+    report_blowup(ds, time_s=time_s, where=where, blowup_path=blowup_path, throw=throw, hint=hint)
 
 
 def run_with_startup(

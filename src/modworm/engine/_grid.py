@@ -9,6 +9,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from modworm._errors import ModwormError
+from modworm.stimulus import Constant, stimulus_on_grid
 
 __all__ = [
     "time_grid",
@@ -111,8 +112,6 @@ def stimulus_grid(stimulus, neurons: Sequence[str], t: np.ndarray) -> np.ndarray
             )
         return check_finite_array(arr, "stimulus array")
     if isinstance(stimulus, dict):
-        from modworm.stimulus import Constant
-
         parts = [Constant(neurons=(k,), amplitude_pA=float(v)) for k, v in stimulus.items()]
         if not parts:
             return np.zeros((T, n))
@@ -120,7 +119,5 @@ def stimulus_grid(stimulus, neurons: Sequence[str], t: np.ndarray) -> np.ndarray
         for p in parts[1:]:
             total = total + p
         stimulus = total
-    from modworm.stimulus import stimulus_on_grid
-
     arr = np.asarray(stimulus_on_grid(stimulus, list(neurons), t), dtype=float)
     return check_finite_array(arr, "stimulus")

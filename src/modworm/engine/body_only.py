@@ -14,7 +14,9 @@ import xarray as xr
 
 from modworm._errors import ModwormError, SimulationBlowUpError
 from modworm._jax import ensure_x64, single_threaded_blas
-from modworm.engine.closed_loop import _BODY_LABELS, _check_rows, _default_body_integrator
+from modworm.engine._chunks import first_nonfinite
+from modworm.engine._plan import body_label, check_rows, default_body_integrator, initial_body
+from modworm.engine.result import body_dataset
 
 if TYPE_CHECKING:
     from modworm.model import WormModel
@@ -47,56 +49,26 @@ def simulate_body(
     and for the "wave force on the body directly" comparison (MODEL.md §7).
     """
     ensure_x64()
-    from modworm.body import initial_state, midline, segment_points
-
-    F = _check_rows(forces, (np.shape(forces)[0], 48), "forces")
+    F = check_rows(forces, (np.shape(forces)[0], 48), "forces")
     T = F.shape[0]
     if T < 2:
         raise ModwormError("forces must cover at least two grid steps (T ≥ 2).")
-    y0 = np.asarray(initial_state() if body0 is None else body0, float).reshape(-1)
-    if y0.shape != (52,):
-        raise ModwormError(f"body0 must hold 52 values; got shape {np.shape(body0)}.")
-    bint = body_integrator or _default_body_integrator()
+    y0 = initial_body(body0)
+    bint = body_integrator or default_body_integrator()
     Y = np.asarray(_body_scan(bint, bint.init(body), jnp.asarray(y0), jnp.asarray(F[:-1]), dt_s))
     Y = np.concatenate([y0[None], Y])
-    from modworm.engine._chunks import first_nonfinite
-
     bad = first_nonfinite({"body": Y})
     if bad is not None:
         row = bad[0]
         raise SimulationBlowUpError(
             f"the body became non-finite at t = {row * dt_s:.4f} s in "
-            f"{_BODY_LABELS[int(bad[1].split('[')[1].rstrip(']'))]}; reduce the forces or check "
+            f"{body_label(int(bad[1].split('[')[1].rstrip(']')))}; reduce the forces or check "
             "the body parameters.",
             time_s=row * dt_s,
             where=bad[1],
             partial=None,
         )
-    t = np.arange(T) * dt_s
-    x1, y1, phi = Y[:, 0], Y[:, 1], Y[:, 2:26]
-    px, py = segment_points(phi, x1, y1)
-    mx, my = midline(np.asarray(px), np.asarray(py))
-    labels = [f"D{k:02d}" for k in range(1, 25)] + [f"V{k:02d}" for k in range(1, 25)]
-    bu = {"units": "body units (segment length 1; body length 20.4)"}
-    return xr.Dataset(
-        {
-            "x": (("time", "segment"), np.asarray(px), bu),
-            "y": (("time", "segment"), np.asarray(py), bu),
-            "phi": (("time", "segment"), phi, {"units": "rad"}),
-            "midline_x": (("time", "midline_point"), np.asarray(mx), bu),
-            "midline_y": (("time", "midline_point"), np.asarray(my), bu),
-            "muscle_force": (("time", "muscle"), F, {"units": "body force units"}),
-            "body_state": (("time", "body_variable"), Y),
-        },
-        coords={
-            "time": ("time", t, {"units": "s"}),
-            "segment": np.arange(1, 25),
-            "midline_point": np.arange(192),
-            "muscle": labels,
-            "side": ("muscle", ["dorsal"] * 24 + ["ventral"] * 24),
-        },
-        attrs={"title": "modworm body driven by given forces"},
-    )
+    return body_dataset(np.arange(T) * dt_s, Y, F)
 
 
 def body_forces_from_neural(model: WormModel, neural: xr.Dataset) -> np.ndarray:

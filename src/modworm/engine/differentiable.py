@@ -34,6 +34,19 @@ import numpy as np
 
 from modworm._errors import ModwormError
 from modworm._jax import ensure_x64, single_threaded_blas
+from modworm.engine._grid import initial_neural_state
+from modworm.engine._plan import (
+    LOOP_NEURAL_SUBSTEPS,
+    STARTUP_S,
+    STARTUP_SUBSTEPS,
+    default_body_integrator,
+    feedback_of,
+    first_state,
+    initial_body,
+    plan_run,
+)
+from modworm.engine.loop import ChunkInputs, Loop, loop_chunk
+from modworm.engine.neural_integrator import CrankNicolsonStaggered
 
 __all__ = ["Rollout", "closed_loop_rollout", "tight_integrator"]
 
@@ -41,8 +54,6 @@ __all__ = ["Rollout", "closed_loop_rollout", "tight_integrator"]
 def tight_integrator(substeps: int = 4, rtol: float = 1e-12, atol_mV: float = 1e-12):
     """A :class:`~modworm.engine.CrankNicolsonStaggered` with a tight solve tolerance
     (fixed substeps), for gradient checks against finite differences."""
-    from modworm.engine.neural_integrator import CrankNicolsonStaggered
-
     return CrankNicolsonStaggered(substeps=substeps, rtol=rtol, atol_mV=atol_mV, max_iter=500)
 
 
@@ -71,9 +82,6 @@ class Rollout:
 
     def __call__(self, model):
         """Body states (T, 52) of ``model`` on the grid (row 0 the initial state)."""
-        from modworm.engine.loop import loop_chunk
-        from modworm.feedback import DelayBuffer
-
         system = model.nervous_system
         n = system.n
         dt = self.dt_s
@@ -81,60 +89,56 @@ class Rollout:
         fb = model.feedback
         fb_matrix = fb.operator(model.muscle_map) if fb is not None and fb.enabled else None
         integ, fine, bint = self.neural_integrator, self.startup_integrator, self.body_integrator
-        ops = integ.prepare(system, dt)
-        bstate = bint.init(model.body)
-        muscles = model.muscles
+        loop = Loop(
+            integ, system, integ.prepare(system, dt), dt,
+            muscles=model.muscles, body_integrator=bint, body_state=bint.init(model.body),
+            feedback_matrix=fb_matrix, feedback_steps=self.fb_steps, include_body=True,
+        )  # fmt: skip
         I = jnp.asarray(self.I)
-        zeros_VE = jnp.zeros((self.chunk_steps, n))
-        zeros_F = jnp.zeros((self.chunk_steps, 48))
-        buf = DelayBuffer.init(self.fb_steps[1] + 1, n)
         V0, s0, y0 = jnp.asarray(self.V0), jnp.asarray(self.s0), jnp.asarray(self.y0)
 
-        def run(integrator, iops, carry, k0, length, I_rows):
-            return loop_chunk(
-                integrator, bint, system, iops, muscles, bstate, fb_matrix, self.fb_steps,
-                dt, carry, I_rows, jnp.zeros((length, n)), jnp.zeros((length, 48)), k0, True,
-            )  # fmt: skip
+        def run(lp, state, k0, I_rows):
+            L = I_rows.shape[0] - 1
+            inputs = ChunkInputs(I_rows, jnp.zeros((L, n)), jnp.zeros((L, 48)), k0)
+            return loop_chunk(lp, state, inputs)
 
         pieces = []
         k = 0
         if self.n_startup > 0:
             fops = fine.prepare(system, dt)
-            carry = (fine.init(system, fops, V0, s0, I[0]), muscles.init_state(), y0, buf)
-            carry, out = run(fine, fops, carry, jnp.asarray(0), self.n_startup,
-                             I[: self.n_startup + 1])  # fmt: skip
+            state = first_state(loop, fine.init(system, fops, V0, s0, I[0]), y0)
+            fine_loop = loop._replace(neural_integrator=fine, neural_ops=fops)
+            state, out = run(fine_loop, state, jnp.asarray(0), I[: self.n_startup + 1])
             pieces.append(out["body"])
             k = self.n_startup
             neural = integ.init(
-                system, ops, carry[0][0], out["s"][-1], I[k], gates0=integ.gates(carry[0])
-            )
-            carry = (neural, *carry[1:])
+                system, loop.neural_ops, state.neural[0], out["s"][-1], I[k],
+                gates0=integ.gates(state.neural),
+            )  # fmt: skip
+            state = state._replace(neural=neural)
         else:
-            carry = (integ.init(system, ops, V0, s0, I[0]), muscles.init_state(), y0, buf)
+            state = first_state(loop, integ.init(system, loop.neural_ops, V0, s0, I[0]), y0)
 
         L = self.chunk_steps
         n_chunks = (T - 1 - k) // L
         if n_chunks > 0:
             starts = k + L * np.arange(n_chunks)
             idx = starts[:, None] + np.arange(L + 1)[None, :]
-            I_chunks = I[idx]
+            zeros_VE, zeros_F = jnp.zeros((L, n)), jnp.zeros((L, 48))
 
             def chunk(c, xs):
                 k0, I_rows = xs
-                c, out = loop_chunk(
-                    integ, bint, system, ops, muscles, bstate, fb_matrix, self.fb_steps,
-                    dt, c, I_rows, zeros_VE, zeros_F, k0, True,
-                )  # fmt: skip
+                c, out = loop_chunk(loop, c, ChunkInputs(I_rows, zeros_VE, zeros_F, k0))
                 return c, out["body"]
 
             if self.checkpoint:
                 chunk = jax.checkpoint(chunk)
-            carry, bodies = jax.lax.scan(chunk, carry, (jnp.asarray(starts), I_chunks))
+            state, bodies = jax.lax.scan(chunk, state, (jnp.asarray(starts), I[idx]))
             pieces.append(bodies.reshape(-1, 52))
             k += n_chunks * L
         rest = T - 1 - k
         if rest > 0:
-            carry, out = run(integ, ops, carry, jnp.asarray(k), rest, I[k:])
+            state, out = run(loop, state, jnp.asarray(k), I[k:])
             pieces.append(out["body"])
         return jnp.concatenate([y0[None], *pieces], axis=0)
 
@@ -166,29 +170,17 @@ def closed_loop_rollout(
     the start-up phase uses the same settings with 8 substeps.
     """
     ensure_x64()
-    from modworm.body import default_integrator, initial_state
-    from modworm.engine._grid import initial_neural_state, stimulus_grid, time_grid
-    from modworm.engine.closed_loop import LOOP_NEURAL_SUBSTEPS
-    from modworm.engine.neural_integrator import CrankNicolsonStaggered
-    from modworm.engine.simulate import STARTUP_S, STARTUP_SUBSTEPS
-
     if model is None:
         raise ModwormError("closed_loop_rollout: give the model (its neurons and feedback).")
     if not isinstance(chunk_steps, int) or chunk_steps < 1:
         raise ModwormError(f"closed_loop_rollout: chunk_steps must be >= 1; got {chunk_steps!r}.")
     system = model.nervous_system
-    n = system.n
-    t = time_grid(duration_s, dt_s)
-    T = len(t)
-    I = stimulus_grid(stimulus, system.neurons, t)
-    V0, s0 = initial_neural_state(V0, s0, n, seed)
-    y0 = np.asarray(initial_state() if body0 is None else body0, dtype=float).reshape(52)
-    fb = model.feedback
-    if fb is not None and fb.enabled:
-        steps = fb.validate(duration_s, dt_s)
-        fb_steps = (int(steps.start_step), int(steps.delay_steps))
-    else:
-        fb_steps = (0, 0)
+    plan = plan_run(
+        system.neurons, duration_s=duration_s, dt_s=dt_s, stimulus=stimulus, startup_s=STARTUP_S
+    )
+    V0, s0 = initial_neural_state(V0, s0, system.n, seed)
+    y0 = initial_body(body0)
+    fb_steps, _ = feedback_of(model, duration_s, dt_s, operator=False)
     nint = neural_integrator or CrankNicolsonStaggered(substeps=LOOP_NEURAL_SUBSTEPS)
     nint = nint.for_system(system, dt_s)
     if nint.max_substeps is not None:
@@ -200,19 +192,18 @@ def closed_loop_rollout(
     fine = CrankNicolsonStaggered(
         substeps=fine_sub, rtol=nint.rtol, atol_mV=nint.atol_mV, max_iter=nint.max_iter
     )
-    n_startup = min(int(round(STARTUP_S / dt_s)), T - 1)
     return Rollout(
         duration_s=float(duration_s),
         dt_s=float(dt_s),
-        I=np.asarray(I, dtype=float),
+        I=np.asarray(plan.I, dtype=float),
         V0=np.asarray(V0, dtype=float),
         s0=np.asarray(s0, dtype=float),
         y0=y0,
         fb_steps=fb_steps,
-        n_startup=n_startup,
+        n_startup=plan.n_startup,
         chunk_steps=int(chunk_steps),
         checkpoint=bool(checkpoint),
         neural_integrator=nint,
         startup_integrator=fine,
-        body_integrator=body_integrator or default_integrator(),
+        body_integrator=body_integrator or default_body_integrator(),
     )

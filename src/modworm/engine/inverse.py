@@ -3,20 +3,25 @@ travelling force wave, through its nervous system or on its body directly."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import jax.numpy as jnp
 import numpy as np
 import xarray as xr
 
 from modworm._errors import ModwormError
+from modworm.engine._grid import time_grid
 from modworm.engine.body_only import simulate_body
 from modworm.engine.closed_loop import simulate_model
+from modworm.feedback import WaveDirection, forces_to_voltage, travelling_wave_forces
 
 if TYPE_CHECKING:
     from modworm.model import WormModel
 
-__all__ = ["inverse_integration"]
+__all__ = ["WaveTarget", "inverse_integration"]
+
+#: Where the wave acts: through the nervous system (``M⁺ E``) or on the body directly.
+WaveTarget = Literal["nervous_system", "body"]
 
 
 def inverse_integration(
@@ -24,12 +29,12 @@ def inverse_integration(
     *,
     duration_s: float,
     dt_s: float = 0.01,
-    direction: str = "forward",
+    direction: WaveDirection = "forward",
     period_s: float = 2.0,
     wavelength_body: float = 1.0,
     amplitude: float | None = None,
     turn_bias: float = 0.0,
-    on: str = "nervous_system",
+    on: WaveTarget = "nervous_system",
     **simulate_kwargs: Any,
 ) -> xr.Dataset:
     """Drive the worm with an external travelling force wave (MODEL.md §7, Fig. 2–3).
@@ -40,11 +45,9 @@ def inverse_integration(
     on the nervous system; the resulting neural activity drives the body through the
     muscles. ``on="body"``: the same forces act on the body directly (no nervous
     system), the comparison of Fig. 2. Other keyword arguments go to
-    :func:`simulate_model` (e.g. ``stimulus``, ``seed``).
+    :func:`simulate_model` (e.g. ``stimulus``, ``seed``). ``direction``: ``"forward"``
+    (head → tail) or ``"backward"`` (:data:`~modworm.feedback.WaveDirection`).
     """
-    from modworm.engine._grid import time_grid
-    from modworm.feedback import forces_to_voltage, travelling_wave_forces
-
     t = time_grid(duration_s, dt_s)
     kw = {} if amplitude is None else {"amplitude": amplitude}
     E = np.asarray(

@@ -47,6 +47,7 @@ from __future__ import annotations
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float, Int
 
 from modworm._errors import ModwormError
@@ -529,8 +530,6 @@ def shared_preconditioner(
     off-diagonal ``(rows, cols)`` the correction is stored on (default: where the two
     ``K`` differ; give the union over a batch so that the variants' corrections stack).
     """
-    import numpy as np
-
     dK = np.asarray(ops.K) - np.asarray(ref.K)
     d = np.diag(dK).copy()
     np.fill_diagonal(dK, 0.0)

@@ -1,26 +1,49 @@
-"""Result datasets (xarray) and their NetCDF files."""
+"""Result datasets (xarray) and their NetCDF files.
+
+The drivers' outputs become datasets here: :func:`neural_dataset` (any nervous-system
+run), :func:`neural_run_dataset` (:func:`~modworm.engine.simulate_neural`),
+:func:`loop_dataset` (:func:`~modworm.engine.simulate_model`) and :func:`body_dataset`
+(:func:`~modworm.engine.simulate_body`).
+"""
 
 from __future__ import annotations
 
 import datetime as _dt
 import json
 import os
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
+from modworm import __version__
 from modworm._errors import ModwormError
+from modworm.body import midline, segment_points
+from modworm.data import catalogue
 from modworm.io import atomic_path
 
-__all__ = ["neural_dataset", "save_dataset", "load_dataset", "config_of"]
+__all__ = [
+    "MUSCLE_LABELS",
+    "body_dataset",
+    "config_of",
+    "load_dataset",
+    "loop_dataset",
+    "neural_dataset",
+    "neural_run_dataset",
+    "save_dataset",
+    "save_with_fallback",
+]
+
+#: The 48 body muscles' labels, dorsal then ventral, head to tail.
+MUSCLE_LABELS = [f"D{k:02d}" for k in range(1, 25)] + [f"V{k:02d}" for k in range(1, 25)]
+_SIDES = ["dorsal"] * 24 + ["ventral"] * 24
+_BODY_UNITS = {"units": "body units (segment length 1; body length 20.4)"}
 
 
 def _groups(neurons: Sequence[str]) -> np.ndarray:
     try:
-        from modworm.data import catalogue
-
         cat = catalogue()
         known = dict(zip(cat.names, cat.group, strict=True))
         return np.array([known.get(n, "unknown") for n in neurons], dtype=str)
@@ -67,8 +90,6 @@ def neural_dataset(
             I_ext[:, cols],
             {"units": "pA", "long_name": "external current"},
         )
-    from modworm import __version__
-
     attrs = {
         "title": "modworm nervous-system simulation",
         "modworm_version": __version__,
@@ -77,6 +98,118 @@ def neural_dataset(
         "config": json.dumps(config or {}, sort_keys=True, default=str),
     }
     return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+def neural_run_dataset(plan, system, arrays, *, config: dict, status: str) -> xr.Dataset:
+    """The dataset of a nervous-system run: ``arrays`` (``V``, ``s``, ``Vth``, optional
+    ``gates``; one row per saved grid step, the first at t = 0) on ``plan``'s grid."""
+    rows = arrays["V"].shape[0]
+    ds = neural_dataset(
+        plan.saved(plan.t, rows),
+        system.neurons,
+        arrays["V"],
+        arrays["s"],
+        arrays["Vth"],
+        I_ext=plan.saved(plan.I, rows),
+        config=config,
+        status=status,
+    )
+    if "gates" in arrays:
+        ds["gates"] = xr.DataArray(
+            arrays["gates"],
+            dims=("time", "gate"),
+            coords={"gate": system.gate_labels()},
+            attrs={"units": "1", "long_name": "channel gates (CHANNELS.md)"},
+        )
+    return ds
+
+
+def loop_dataset(model, plan, arrays, *, config: dict, status: str, forces_at_end) -> xr.Dataset:
+    """The dataset of a closed-loop run: ``arrays`` as :func:`neural_run_dataset`, plus
+    ``muscle_force`` and ``V_E`` (rows at the start of each step) and, with a body,
+    ``body`` (one row per saved grid step, the first at t = 0). ``forces_at_end``: the
+    muscle forces of the last state (the last row of ``muscle_force``)."""
+    system = model.nervous_system
+    T_done = arrays["V"].shape[0]
+    ds = neural_run_dataset(plan, system, arrays, config=config, status=status)
+    ds.attrs["title"] = "modworm closed-loop simulation"
+    # forces at t_k were applied over [t_k, t_{k+1}]; the last row is the forces at the end
+    F = arrays.get("muscle_force", np.zeros((0, 48)))
+    F = np.concatenate([F, forces_at_end[None]])[:T_done]
+    ds = ds.assign_coords(
+        muscle=("muscle", np.array(MUSCLE_LABELS)), side=("muscle", np.array(_SIDES))
+    )
+    ds["muscle_force"] = (
+        ("time", "muscle"),
+        F,
+        {"units": "body force units", "long_name": "muscle force"},
+    )
+    V_E = arrays.get("V_E", np.zeros((0, system.n)))
+    ds["V_E"] = (
+        ("time", "neuron"),
+        np.concatenate([V_E, np.zeros((1, system.n))])[:T_done],
+        {"units": "mV", "long_name": "superposed voltage (feedback + external)"},
+    )
+    if "body" in arrays:
+        ds = _with_body(ds, arrays["body"][:T_done])
+    return ds
+
+
+def _with_body(ds: xr.Dataset, Y: np.ndarray) -> xr.Dataset:
+    """``ds`` with the body's points, angles, state and smoothed midline from states ``Y``."""
+    x1, y1, phi = Y[:, 0], Y[:, 1], Y[:, 2:26]
+    px, py = segment_points(phi, x1, y1)
+    mx, my = midline(np.asarray(px), np.asarray(py))
+    bu = _BODY_UNITS
+    ds = ds.assign_coords(
+        segment=("segment", np.arange(1, 25)), midline_point=("midline_point", np.arange(192))
+    )
+    ds["x"] = (("time", "segment"), np.asarray(px), {**bu, "long_name": "body point x"})
+    ds["y"] = (("time", "segment"), np.asarray(py), {**bu, "long_name": "body point y"})
+    ds["phi"] = (("time", "segment"), phi, {"units": "rad", "long_name": "segment angle"})
+    ds["body_state"] = (
+        ("time", "body_variable"),
+        Y,
+        {"long_name": "body state (x1, y1, 24 angles, their 26 velocities)"},
+    )
+    ds["midline_x"] = (
+        ("time", "midline_point"),
+        np.asarray(mx),
+        {**bu, "long_name": "smoothed midline x (σ = 5 samples in time)"},
+    )
+    ds["midline_y"] = (
+        ("time", "midline_point"),
+        np.asarray(my),
+        {**bu, "long_name": "smoothed midline y (σ = 5 samples in time)"},
+    )
+    return ds
+
+
+def body_dataset(t: np.ndarray, Y: np.ndarray, F: np.ndarray) -> xr.Dataset:
+    """The dataset of the body alone: states ``Y`` (T, 52) under forces ``F`` (T, 48)."""
+    x1, y1, phi = Y[:, 0], Y[:, 1], Y[:, 2:26]
+    px, py = segment_points(phi, x1, y1)
+    mx, my = midline(np.asarray(px), np.asarray(py))
+    bu = _BODY_UNITS
+    return xr.Dataset(
+        {
+            "x": (("time", "segment"), np.asarray(px), bu),
+            "y": (("time", "segment"), np.asarray(py), bu),
+            "phi": (("time", "segment"), phi, {"units": "rad"}),
+            "midline_x": (("time", "midline_point"), np.asarray(mx), bu),
+            "midline_y": (("time", "midline_point"), np.asarray(my), bu),
+            "muscle_force": (("time", "muscle"), F, {"units": "body force units"}),
+            "body_state": (("time", "body_variable"), Y),
+        },
+        coords={
+            "time": ("time", t, {"units": "s"}),
+            "segment": np.arange(1, 25),
+            "midline_point": np.arange(192),
+            "muscle": MUSCLE_LABELS,
+            "side": ("muscle", _SIDES),
+        },
+        attrs={"title": "modworm body driven by given forces"},
+    )
 
 
 def config_of(ds: xr.Dataset) -> dict:
@@ -99,8 +232,6 @@ def save_with_fallback(ds: xr.Dataset, path: str | Path) -> tuple[Path, str | No
     Returns ``(where it was written, why path failed or None)``; raises ``OSError`` only
     when every place failed.
     """
-    import tempfile
-
     path = Path(path)
     try:
         return save_dataset(ds, path), None

@@ -17,6 +17,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from modworm._jax import ensure_x64
+from modworm.body import initial_state, rhs
+from modworm.engine._grid import random_initial_state, stimulus_grid, time_grid
 
 __all__ = ["scipy_reference_loop"]
 
@@ -46,8 +48,6 @@ def scipy_reference_loop(
     (T, 52), ``wall_s``, ``nfev_neural``, ``nfev_body``.
     """
     ensure_x64()
-    from modworm.body import initial_state, rhs
-    from modworm.engine._grid import random_initial_state, stimulus_grid, time_grid
 
     system = model.nervous_system
     n = system.n

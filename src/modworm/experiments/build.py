@@ -1,20 +1,63 @@
-"""Spec → model values: the nervous system, the worm, the stimulus, the initial state.
+"""Spec → model values: every object a run specification describes is made here.
 
-Everything here reads a *resolved* :class:`~modworm.experiments.RunSpec` top-down and
-returns values (``model.py`` holds the model, ``engine`` the loops). Errors from the
-modules are re-raised as :class:`~modworm.experiments.SpecError` naming the spec key.
+The nervous system, the worm (muscles, body, fluid, feedback), the stimulus and the
+initial state of a :class:`~modworm.experiments.RunSpec`, and the values its checks
+need built (a stimulus protocol, the neural parameters, a muscle module). Everything
+here reads a spec's fields top-down and returns values (``model.py`` holds the model,
+``engine`` the loops); nothing here knows the spec's classes, so the spec can call it
+(``RunSpec.build()`` and the value checks of its sections). Errors from the modules are
+re-raised as :class:`~modworm.experiments.SpecError` naming the spec key.
+
+:func:`build` resolves the spec once; the ``build_*`` functions take a resolved spec
+(they resolve one that is not, at no cost for one that is).
 """
 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 from collections.abc import Iterator
 from typing import Any, NamedTuple
 
-from modworm._errors import ModwormError, UnknownNameError
-from modworm.experiments._validate import SpecError
+import numpy as np
 
-__all__ = ["Built", "build", "build_nervous_system", "build_stimulus", "build_worm"]
+from modworm._errors import ModwormError, UnknownNameError
+from modworm._jax import ensure_x64
+from modworm.body import Body, Fluid, RodMaterial, default_integrator
+from modworm.data import load_connectome
+from modworm.engine import load_initial_state
+from modworm.experiments._validate import SpecError, join, spec_error, unknown_key
+from modworm.feedback import ProprioceptiveFeedback
+from modworm.feedback._proprioception import grid_step_advice
+from modworm.io import load_npz
+from modworm.model import MUSCLE_MODULES, WormModel
+from modworm.muscle import load_muscle_map
+from modworm.neural import BASE_PARAMETERS, NervousSystem
+from modworm.neural.channels import PRESETS, configure_preset
+from modworm.neural.static_synapse import with_static_synapses
+from modworm.stimulus import (
+    Constant,
+    OffRampPulse,
+    Periodic,
+    Pulse,
+    Sampled,
+    SmoothStep,
+    neuron_columns,
+    preset,
+)
+from modworm.variations import get_variation
+
+__all__ = [
+    "Built",
+    "at_key",
+    "build",
+    "build_nervous_system",
+    "build_stimulus",
+    "build_worm",
+    "muscle_module",
+    "neural_parameters",
+    "stimulus_part",
+]
 
 
 class Built(NamedTuple):
@@ -49,10 +92,9 @@ class _KeyedUnknown(SpecError, UnknownNameError):
         return str(self.args[0]) if self.args else ""
 
 
+# ============================================================================ a run
 def build(spec) -> Built:
-    """``(model, stimulus, initial)`` of a spec (resolved first)."""
-    from modworm._jax import ensure_x64
-
+    """``(model, stimulus, initial)`` of a spec (resolved here, once)."""
     ensure_x64()  # before any model array is made: float64 from the first build on
     spec = spec.resolve()
     system = build_nervous_system(spec)
@@ -65,14 +107,11 @@ def build(spec) -> Built:
 
 def build_nervous_system(spec):
     """The :class:`~modworm.neural.NervousSystem` of ``[model]`` (connectome, neural
-    parameters, ablations)."""
-    from modworm.data import load_connectome
-    from modworm.neural import NervousSystem
-
+    parameters, ablations, channels, variations, synapse module)."""
     m = spec.resolve().model
     with at_key("model.connectome"):
         connectome = load_connectome(m.connectome)
-    params = m.neural_parameters()
+    params = neural_parameters(m)
     with at_key("model.neural"):
         system = NervousSystem.from_connectome(connectome, params)
     if m.ablate.neurons:
@@ -82,8 +121,6 @@ def build_nervous_system(spec):
         with at_key(f"model.ablate.connections[{i}]"):
             system = system.ablate_connection(c.pre, c.post, c.kind)
     if m.channels:
-        from modworm.neural.channels import PRESETS, configure_preset
-
         membranes = {}
         for c in m.channels:
             params = m.channel_parameters_of(c)
@@ -93,14 +130,10 @@ def build_nervous_system(spec):
         with at_key("model.channels"):
             system = system.with_channels(membranes)
     if m.variations:
-        from modworm.variations import get_variation
-
         with at_key("model.variations"):  # spec changes (connectome) are in the spec
             for name in m.variations:
                 system = get_variation(name).system_only()(system)
     if m.synapse == "static":
-        from modworm.neural.static_synapse import with_static_synapses
-
         with at_key("model.synapse"):
             system = with_static_synapses(system)
     return system
@@ -109,12 +142,10 @@ def build_nervous_system(spec):
 def build_stimulus(spec, neurons):
     """The sum of ``[[stimulus]]`` (``None`` without one); every stimulated neuron is
     checked against ``neurons`` here, before any computation."""
-    from modworm.stimulus import neuron_columns
-
     parts = []
     for i, p in enumerate(spec.resolve().stimulus):
         with at_key(f"stimulus[{i}]"):
-            part = p.build()
+            part = stimulus_part(p)
             neuron_columns(part, list(neurons))
         parts.append(part)
     if not parts:
@@ -124,18 +155,13 @@ def build_stimulus(spec, neurons):
 
 def build_worm(spec, system=None):
     """The :class:`~modworm.model.WormModel` of a closed-loop or inverse spec."""
-    from modworm.body import Body, Fluid, RodMaterial
-    from modworm.feedback import ProprioceptiveFeedback
-    from modworm.model import WormModel
-    from modworm.muscle import load_muscle_map
-
     spec = spec.resolve()
     m = spec.model
     system = build_nervous_system(spec) if system is None else system
     with at_key("model.muscle_map"):
         mm = load_muscle_map(m.muscle_map).reorder(system.neurons)
     with at_key("model.muscle"):
-        muscles = m.muscle_module(mm)
+        muscles = muscle_module(m, mm)
     env = m.environment
     with at_key("model.environment"):
         fluid = Fluid(
@@ -169,9 +195,6 @@ def build_worm(spec, system=None):
 def _check_grid_step(spec, delay_s) -> None:
     """Refuse a grid step longer than the body integrator handles (it would blow up),
     naming the steps that work with the feedback delay and the run's length."""
-    from modworm.body import default_integrator
-    from modworm.feedback._proprioception import grid_step_advice
-
     top = default_integrator().max_grid_step_s()
     if spec.dt_s > top * (1 + 1e-9):
         with at_key("dt_s"):
@@ -186,14 +209,112 @@ def _check_grid_step(spec, delay_s) -> None:
 def _initial(spec, system) -> dict:
     out: dict[str, Any] = {}
     if spec.initial.neural:
-        from modworm.engine import load_initial_state
-
         with at_key("initial.neural"):
             out["V0"], out["s0"] = load_initial_state(spec.initial.neural, system.neurons)
     if spec.initial.body:
-        from modworm.io import load_npz
-
         with at_key("initial.body"):
             z = load_npz(spec.initial.body, what="body initial-state file", required=("body0",))
         out["body0"] = z["body0"]
     return out
+
+
+# ============================================================================ the parts
+def _amp(value):
+    return value if not isinstance(value, tuple) else list(value)
+
+
+def _constant(p):
+    return Constant(p.neurons, amplitude_pA=_amp(p.amplitude_pA))
+
+
+def _smooth_step(p):
+    return SmoothStep(
+        p.neurons,
+        _amp(p.before_pA if p.before_pA is not None else 0.0),
+        _amp(p.after_pA),
+        p.t_switch_s,
+        p.rate_s,
+    )
+
+
+def _off_ramp(p):
+    return OffRampPulse(p.neurons, _amp(p.amplitude_pA), t_off_s=p.t_off_s, rate_s=p.rate_s)
+
+
+def _periodic(p):
+    r = p.resolved()
+    return Periodic(
+        p.neurons,
+        _amp(r.amplitude_pA),
+        _amp(r.relative_depth),
+        r.period_s,
+        _amp(r.phase_rad),
+    )
+
+
+def _pulse(p):
+    return Pulse(
+        p.neurons,
+        _amp(p.amplitude_pA),
+        p.start_s,
+        p.duration_s,
+        period_s=p.period_s,
+        n_pulses=p.n_pulses,
+    )
+
+
+def _sampled(p):
+    return Sampled.from_npz(p.file)
+
+
+def _touch(p):
+    return preset(p.preset)
+
+
+#: How each ``[[stimulus]]`` protocol (its ``protocol`` name) becomes a stimulus object.
+STIMULUS_PROTOCOLS = {
+    "constant": _constant,
+    "smooth-step": _smooth_step,
+    "off-ramp": _off_ramp,
+    "periodic": _periodic,
+    "pulse": _pulse,
+    "sampled": _sampled,
+    "touch": _touch,
+}
+
+
+def stimulus_part(protocol):
+    """The stimulus of one ``[[stimulus]]`` table (a protocol section of the spec)."""
+    return STIMULUS_PROTOCOLS[protocol.PROTOCOL](protocol)
+
+
+def neural_parameters(model, key: str = "model.neural"):
+    """:class:`~modworm.neural.NeuralParameters` of ``[model.neural]`` (the base
+    parameters with the overrides applied); a bad name or value names its key."""
+    allowed = list(vars(BASE_PARAMETERS))
+    changes = {}
+    for name, value in model.neural:
+        if name not in allowed:
+            raise unknown_key(join(key, name), name, allowed)
+        if name == "resting_activity_decimals" and value == "exact":
+            value = None
+        elif isinstance(value, str | tuple):
+            raise spec_error(
+                join(key, name),
+                "must be a number" + (' (or "exact")' if "decimals" in name else ""),
+                got=value,
+            )
+        changes[name] = value
+    try:
+        return dataclasses.replace(BASE_PARAMETERS, **changes)
+    except ModwormError as e:
+        bad = next((n for n in changes if f".{n} " in str(e)), "")
+        raise SpecError(join(key, bad), f"spec key `{join(key, bad)}`: {e}") from None
+
+
+def muscle_module(model, muscle_map):
+    """The muscle module of ``[model]`` for ``muscle_map`` (``None``: a zero map, to check
+    the values of ``[model.muscle]``)."""
+    cls = MUSCLE_MODULES["calcium" if model.muscles == "calcium" else "static"]
+    kw = {k: (list(v) if isinstance(v, tuple) else v) for k, v in model.muscle}
+    return cls(np.zeros((96, 1)) if muscle_map is None else muscle_map, **kw)

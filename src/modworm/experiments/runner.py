@@ -14,8 +14,14 @@ from pathlib import Path
 
 import xarray as xr
 
+from modworm import __version__
 from modworm._errors import ModwormError
+from modworm.analysis import locomotion_direction, mean_signed_speed
+from modworm.engine import inverse_integration, load_dataset, simulate_model, simulate_neural
+from modworm.experiments._outputs import OutputWriteError, check_output_path, write_outputs
 from modworm.experiments._validate import SpecError
+from modworm.experiments.build import build
+from modworm.experiments.scenarios import SCENARIOS, scenario
 from modworm.experiments.spec import RunSpec
 
 __all__ = ["OutputWriteError", "load_spec", "rerun", "run", "spec_of", "summary"]
@@ -50,7 +56,7 @@ def run(
         Progress of the video's frames.
     transform:
         ``transform(model) -> model``, applied to the built model before the run (the
-        weight noise of a survey variant, :class:`~modworm.experiments.variants.WeightNoise`);
+        weight noise of a survey variant, :class:`~modworm.surveys.variants.WeightNoise`);
         what it does is not in the stored spec, so the caller records it.
 
     Raises
@@ -72,9 +78,6 @@ def run(
     exists and can be written, it is not a folder), and the run's memory is estimated
     before its grid is allocated (:func:`modworm.engine.simulate_neural`).
     """
-    from modworm.engine import inverse_integration, simulate_model, simulate_neural
-    from modworm.experiments.build import build
-
     if not isinstance(spec, RunSpec):
         raise ModwormError(f"run: spec must be a RunSpec; got {type(spec).__name__}.")
     r = spec.resolve()
@@ -83,7 +86,7 @@ def run(
             "seeds",
             f"spec key `seeds`: a single run takes one seed; got {list(r.seeds)}. Run each "
             "with spec.with_seed(s) (`--seed S` on the command line), or all of them as "
-            "an ensemble (`modworm ensemble NAME --n N`, experiments.seed_variants).",
+            "an ensemble (`modworm ensemble NAME --n N`, surveys.seed_variants).",
         )
     out = Path(r.output.file) if r.output.file else None
     if write:
@@ -134,21 +137,17 @@ def run(
             **common,
             **initial,
         )
-    from modworm import __version__
-
     ds.attrs[SPEC_ATTR] = r.to_toml()
     ds.attrs["modworm_version"] = __version__
     ds.attrs["scenario"] = r.meta.name or ""
     ds.attrs["kind"] = r.kind
     if write:
-        _write_outputs(ds, r, frame_progress)
+        write_outputs(ds, r, frame_progress)
     return ds
 
 
 def _check_folders(r: RunSpec) -> None:
     """Every output of ``r`` can be written (checked before the run, by a probe file)."""
-    from modworm.experiments._outputs import check_output_path
-
     paths = [("output.file", r.output.file), ("output.video", r.output.video)]
     paths += [(f"output.plots.{k}", v) for k, v in r.output.plots]
     seen: dict[Path, str] = {}
@@ -171,89 +170,8 @@ def _blowup_path(out: Path) -> Path:
     return out.with_name(out.stem + ".partial" + out.suffix)
 
 
-class OutputWriteError(ModwormError):
-    """An output could not be written after the run; the result was kept elsewhere.
-
-    Attributes
-    ----------
-    result:
-        The run's result (an ``xarray.Dataset``).
-    saved_to:
-        Where the result file was written (the asked path, or the fallback), or ``None``
-        when no result file was asked for.
-    """
-
-    def __init__(self, message: str, *, result, saved_to):
-        super().__init__(message)
-        self.result = result
-        self.saved_to = saved_to
-
-
-def _write_outputs(ds: xr.Dataset, r: RunSpec, frame_progress) -> None:
-    from modworm.engine.result import save_with_fallback
-
-    saved = None
-    if r.output.file:
-        try:
-            saved, why = save_with_fallback(ds, r.output.file)
-        except OSError as e:
-            raise OutputWriteError(
-                f"the run finished but its result could not be written to "
-                f"{r.output.file!r}, the working directory or the temporary folder ({e}); "
-                "free some disk space or choose another --out.",
-                result=ds,
-                saved_to=None,
-            ) from None
-        if why is not None:
-            raise OutputWriteError(
-                f"the run finished but {r.output.file!r} could not be written ({why}); "
-                f"the result was saved to {str(saved)!r} instead. Video and plots were not "
-                f"made: make them from that file (modworm animate / modworm plot).",
-                result=ds,
-                saved_to=saved,
-            )
-        log.info("wrote %s", saved)
-    failed = []
-    if r.output.video:
-        from modworm.plot import animate
-
-        try:
-            animate(ds, r.output.video, progress=frame_progress)
-        except (OSError, RuntimeError) as e:
-            failed.append(f"the video {r.output.video!r} ({type(e).__name__}: {e})")
-    if r.output.plots:
-        from modworm import plot
-
-        fns = {
-            "raster": plot.raster,
-            "trajectory": plot.trajectory,
-            "kymograph": plot.kymograph,
-            "muscles": plot.muscle_raster,
-            "filmstrip": plot.filmstrip,
-        }
-        for kind, path in r.output.plots:
-            try:
-                fns[kind](ds, path)
-            except OSError as e:
-                failed.append(f"the {kind} plot {path!r} ({type(e).__name__}: {e})")
-    if failed:
-        where = (
-            f"the result is in {str(saved)!r}: make them again from it "
-            "(modworm animate / modworm plot)"
-            if saved
-            else "give --out to keep the result"
-        )
-        raise OutputWriteError(
-            "the run finished but " + " and ".join(failed) + f" could not be written; {where}.",
-            result=ds,
-            saved_to=saved,
-        )
-
-
 def spec_of(result: xr.Dataset | str | Path) -> RunSpec:
     """The resolved spec stored in a result (a Dataset or a result file)."""
-    from modworm.engine import load_dataset
-
     ds = result if isinstance(result, xr.Dataset) else load_dataset(result)
     text = ds.attrs.get(SPEC_ATTR)
     where = "" if isinstance(result, xr.Dataset) else f" {str(result)!r}"
@@ -263,8 +181,6 @@ def spec_of(result: xr.Dataset | str | Path) -> RunSpec:
             "modworm.experiments.run (`modworm run`, modworm >= 0.1) can be rerun."
         )
     stored = ds.attrs.get("modworm_version", "?")
-    from modworm import __version__
-
     if stored != __version__:
         log.warning(
             "the result%s was made by modworm %s; this is %s: the rerun may differ",
@@ -292,8 +208,6 @@ def rerun(
 
 def load_spec(source: str | Path) -> RunSpec:
     """A spec from a scenario name, a ``.toml`` file, or a result file (``.nc``)."""
-    from modworm.experiments.scenarios import SCENARIOS, scenario
-
     text = str(source)
     if text.lower().endswith(".toml"):
         return RunSpec.from_toml(text)
@@ -310,8 +224,6 @@ def load_spec(source: str | Path) -> RunSpec:
 def summary(ds: xr.Dataset) -> str:
     """One line about a result: direction and mean speed, or its size."""
     if "x" in ds and ds.sizes.get("time", 0) > 2:
-        from modworm.analysis import locomotion_direction, mean_signed_speed
-
         t_end = float(ds.time[-1])
         t0 = min(2.0, t_end / 2)
         v = float(mean_signed_speed(ds, t0_s=t0))

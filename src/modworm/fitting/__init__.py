@@ -1,7 +1,9 @@
 """Fitting connection scale factors to behaviour (SM §XIII; docs/fitting.md).
 
 * :class:`ConnectionScales` — one factor α per existing synapse and gap junction, in
-  ``[0.5, 1.5]``, applied to a :class:`~modworm.model.WormModel` (traceable).
+  ``[0.5, 1.5]``, applied to a :class:`~modworm.model.WormModel` (traceable); a model
+  change, so it is :mod:`modworm.variations.scales` (the fitted connectome is a
+  variation), named here too.
 * :mod:`~modworm.fitting.losses` — behavioural losses in JAX: eigenworm error (Eq. 34),
   speed, direction.
 * :class:`FitProblem` — base model + scales + run + loss: ``loss(α)`` by batched
@@ -27,8 +29,8 @@ from modworm.fitting.losses import (
     signed_speed,
 )
 from modworm.fitting.problem import FitProblem
-from modworm.fitting.scales import DEFAULT_RANGE, ConnectionScales
 from modworm.fitting.store import FitStore
+from modworm.variations.scales import DEFAULT_RANGE, ConnectionScales
 
 __all__ = [
     "DEFAULT_RANGE",

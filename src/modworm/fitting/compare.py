@@ -19,11 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
+from modworm.experiments.build import build
+from modworm.experiments.scenarios import scenario
 from modworm.fitting.ga import GAConfig, run_ga
 from modworm.fitting.gradient import GradientConfig, run_gradient
 from modworm.fitting.losses import eigenworm_coefficients_jax, make_loss
 from modworm.fitting.problem import FitProblem
-from modworm.fitting.scales import ConnectionScales
+from modworm.variations.scales import ConnectionScales
 
 __all__ = ["head_to_head", "plot_head_to_head", "target_task"]
 
@@ -44,11 +46,9 @@ def target_task(
     the target is the coefficients of the run with α* (``target_alpha``, default uniform
     in the range from ``target_seed``), on the window ``[t0_s, duration_s]``.
     """
-    from modworm import experiments as ex
-
-    spec = ex.scenario(spec) if isinstance(spec, str) else spec
-    model, stim, _ = spec.build()
-    seed = int(spec.resolve().seeds[0])
+    spec = (scenario(spec) if isinstance(spec, str) else spec).resolve()
+    model, stim, _ = build(spec)
+    seed = int(spec.seeds[0])
     scales = ConnectionScales.of(model)
     a_star = (
         scales.random(np.random.default_rng(target_seed))

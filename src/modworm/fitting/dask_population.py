@@ -5,7 +5,7 @@ The genetic algorithm (:func:`~modworm.fitting.ga.run_ga`) takes an evaluation f
 :meth:`FitProblem.evaluate_population <modworm.fitting.problem.FitProblem.evaluate_population>`
 (one batched ensemble); :class:`DaskPopulation` is the same function on the workers of a
 Dask cluster (the scheduler is Dask's own, as for the surveys' backend
-:class:`~modworm.experiments.backends.DaskBackend`; modworm has none of its own).
+:class:`~modworm.surveys.backends.DaskBackend`; modworm has none of its own).
 
 What goes to the workers is plain data, never a pickled model: a
 :class:`ProblemDescription` (the resolved run spec as TOML text, the loss's name and
@@ -13,7 +13,7 @@ arguments, duration, grid step, loss window start, modworm's version) and one ch
 the population. On the worker, :func:`evaluate_chunk` rebuilds the
 :class:`~modworm.fitting.problem.FitProblem` from the description as the command line
 does (``spec.build()``, :func:`~modworm.fitting.losses.make_loss`,
-:meth:`ConnectionScales.of <modworm.fitting.scales.ConnectionScales.of>`), keeps it per
+:meth:`ConnectionScales.of <modworm.variations.scales.ConnectionScales.of>`), keeps it per
 worker process (keyed by a hash of the description, so each worker builds and compiles
 once per problem and chunk size) and returns ``evaluate_population(chunk)``. A member
 that blows up gets loss ``inf``, as in this process; a chunk that fails on the worker
@@ -36,7 +36,13 @@ from typing import Any
 
 import numpy as np
 
+from modworm import __version__
 from modworm._errors import ModwormError
+from modworm._jax import ensure_x64
+from modworm.experiments.spec import RunSpec
+from modworm.fitting.losses import LOSSES
+from modworm.fitting.problem import FitProblem
+from modworm.surveys.backends import connect
 
 __all__ = ["DaskPopulation", "ProblemDescription", "evaluate_chunk"]
 
@@ -72,9 +78,6 @@ class ProblemDescription:
     version: str = ""
 
     def __post_init__(self):
-        from modworm import __version__
-        from modworm.fitting.losses import LOSSES
-
         if self.loss not in LOSSES:
             raise ModwormError(f"unknown loss {self.loss!r}; choose one of {', '.join(LOSSES)}.")
         if not self.version:
@@ -128,10 +131,6 @@ class ProblemDescription:
     def build(self):
         """The :class:`~modworm.fitting.problem.FitProblem` (as ``modworm fit`` builds it:
         :meth:`FitProblem.from_spec <modworm.fitting.problem.FitProblem.from_spec>`)."""
-        from modworm._jax import ensure_x64
-        from modworm.experiments.spec import RunSpec
-        from modworm.fitting.problem import FitProblem
-
         ensure_x64()
         spec = RunSpec.from_toml_text(self.spec_toml, source="a DaskPopulation's spec")
         return FitProblem.from_spec(
@@ -167,8 +166,6 @@ def evaluate_chunk(description: ProblemDescription, chunk: np.ndarray) -> np.nda
     The problem is built on the first call in a process and kept (see module
     docstring); a member that blows up gets ``inf``.
     """
-    from modworm import __version__
-
     if description.version != __version__:
         raise ModwormError(
             f"this worker has modworm {__version__}; the GA runs modworm "
@@ -209,8 +206,6 @@ class DaskPopulation:
     def __init__(
         self, description: ProblemDescription, scheduler, *, chunk_size: int | None = None
     ):
-        from modworm.experiments.backends import connect
-
         if not isinstance(description, ProblemDescription):
             raise ModwormError("DaskPopulation needs a ProblemDescription (plain data).")
         if chunk_size is not None and (not isinstance(chunk_size, int) or chunk_size < 1):

@@ -31,6 +31,7 @@ from collections.abc import Callable
 import numpy as np
 
 from modworm._errors import ModwormError
+from modworm.body import segment_points
 
 __all__ = [
     "LOSSES",
@@ -95,8 +96,6 @@ def signed_speed(body, dt_s: float):
     """Mean signed speed (body lengths/s) of the centre of mass along the head direction."""
     import jax.numpy as jnp
 
-    from modworm.body import segment_points
-
     body = jnp.asarray(body)
     px, py = segment_points(body[:, 2:26], body[:, 0], body[:, 1])
     cx, cy = px.mean(axis=1), py.mean(axis=1)
@@ -114,8 +113,6 @@ def speed_loss(body, dt_s: float, target: float | None = None):
 
 def direction_loss(body, dt_s: float):
     import jax.numpy as jnp
-
-    from modworm.body import segment_points
 
     body = jnp.asarray(body)
     px, py = segment_points(body[:, 2:26], body[:, 0], body[:, 1])

@@ -1,7 +1,7 @@
 """A fitting problem: a base model, its connection scales, a short run and a loss.
 
 :class:`FitProblem` ties together what both optimisers need: ``loss(α)`` for a vector of
-scale factors (:class:`~modworm.fitting.scales.ConnectionScales`) is the behavioural loss
+scale factors (:class:`~modworm.variations.scales.ConnectionScales`) is the behavioural loss
 (:mod:`modworm.fitting.losses`) of the closed-loop run of the base model with its
 weights times α. The GA evaluates populations of α with the batched engine
 (:meth:`evaluate_population`, :func:`modworm.engine.batch.simulate_batch`); the gradient
@@ -18,8 +18,12 @@ from typing import Any
 import numpy as np
 
 from modworm._errors import ModwormError
-from modworm.fitting.losses import Loss
-from modworm.fitting.scales import ConnectionScales
+from modworm.engine._grid import initial_neural_state
+from modworm.engine.batch import simulate_batch
+from modworm.engine.differentiable import closed_loop_rollout
+from modworm.experiments.build import build
+from modworm.fitting.losses import Loss, make_loss
+from modworm.variations.scales import ConnectionScales
 
 __all__ = ["FitProblem"]
 
@@ -66,8 +70,6 @@ class FitProblem:
     _fwd: Any = dataclasses.field(default=None, repr=False)
 
     def __post_init__(self):
-        from modworm.engine._grid import initial_neural_state
-
         self.V0, self.s0 = initial_neural_state(
             self.V0, self.s0, self.model.nervous_system.n, self.seed
         )
@@ -89,9 +91,8 @@ class FitProblem:
         """The problem ``modworm fit`` solves: the spec's model and stimulus, every
         connection scaled, the loss ``make_loss(loss, ...)``, the initial state from the
         spec's first seed; ``kw``: other fields (e.g. ``chunk_steps``)."""
-        from modworm.fitting.losses import make_loss
-
-        model, stimulus, _ = spec.build()
+        spec = spec.resolve()
+        model, stimulus, _ = build(spec)
         return cls(
             model,
             ConnectionScales.of(model),
@@ -99,15 +100,13 @@ class FitProblem:
             duration_s=duration_s,
             dt_s=dt_s,
             stimulus=stimulus,
-            seed=int(spec.resolve().seeds[0]),
+            seed=int(spec.seeds[0]),
             **kw,
         )
 
     # ------------------------------------------------------------- differentiable
     def rollout(self):
         if self._rollout is None:
-            from modworm.engine.differentiable import closed_loop_rollout
-
             self._rollout = closed_loop_rollout(
                 model=self.model,
                 duration_s=self.duration_s,
@@ -156,8 +155,6 @@ class FitProblem:
         """Losses of a population (P × n_alpha) as one batched ensemble
         (:func:`~modworm.engine.batch.simulate_batch`: the members' weight arrays are
         stacked along a variant axis). A member that blows up gets ``inf``."""
-        from modworm.engine.batch import simulate_batch
-
         pop = np.asarray(population, dtype=float)
         if pop.ndim != 2 or pop.shape[1] != self.scales.size:
             raise ModwormError(

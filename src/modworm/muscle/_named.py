@@ -7,15 +7,10 @@ import os
 from pathlib import Path
 
 from modworm._errors import ModwormError, UnknownNameError, closest_names
+from modworm._names import DEFAULT_MUSCLE_MAP, MUSCLE_MAPS  # the one list (and --help's)
 from modworm.muscle._map import MuscleMap
 
 __all__ = ["DEFAULT_MUSCLE_MAP", "MUSCLE_MAPS", "load_muscle_map", "reference_map"]
-
-#: Names accepted by :func:`load_muscle_map` (besides a path to a ``.npz`` file).
-MUSCLE_MAPS: tuple[str, ...] = ("reference", "cook2019", "wormatlas")
-
-#: The map of the paper's base model, the default everywhere.
-DEFAULT_MUSCLE_MAP = "reference"
 
 
 @functools.cache

@@ -21,8 +21,8 @@ function instead of the Dataset):
 * :func:`force_balance` — ventral − dorsal muscle force along the body.
 * :func:`eigenworms` — eigenworm coefficients (vs reference), projections, modes.
 
-Surveys: :func:`velocity_bars` — each variant's velocity normalised to the control
-(Fig. 5A), from :func:`modworm.experiments.results.summarize`.
+A survey's velocity bars (Fig. 5A) are :func:`modworm.surveys.velocity_bars`, beside the
+survey tables they draw.
 """
 
 from modworm.plot._animate import animate, frame_count
@@ -36,7 +36,6 @@ from modworm.plot._pca import pca
 from modworm.plot._raster import raster
 from modworm.plot._trajectory import trajectory
 from modworm.plot._turns import turns
-from modworm.plot._velocity_bars import velocity_bars
 
 __all__ = [
     "animate",
@@ -51,5 +50,4 @@ __all__ = [
     "raster",
     "trajectory",
     "turns",
-    "velocity_bars",
 ]

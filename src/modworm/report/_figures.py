@@ -97,9 +97,9 @@ for _id, _title, _caption, _name, _plot, _opts in _ONE_RUN:
 
 def _bars(touch):
     def draw(d, runs, out):
-        from modworm import plot
+        from modworm import surveys
 
-        return plot.velocity_bars(_store(d, runs[0]), out)
+        return surveys.velocity_bars(_store(d, runs[0]), out)
 
     return draw
 

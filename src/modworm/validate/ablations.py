@@ -1,7 +1,7 @@
 """Ablations under touch (Fig. 5A, Sections 3.6.1–3.6.2): random pairs, targeted
 ablations, and the AVA ablation's noisy trials (Fig. 5B).
 
-One ablation survey per touch scenario (:func:`modworm.experiments.ablation_survey`,
+One ablation survey per touch scenario (:func:`modworm.surveys.ablation_survey`,
 stored in ``surveys/ablation-<touch>``): the control, the targeted groups the text names
 for that touch, and random left/right pairs (quick: 8 under gentle posterior touch
 only; full: 20 under gentle posterior, 10 under each other touch). Velocities are
@@ -34,10 +34,10 @@ def random_pairs_n(ctx, touch: str) -> int:
 
 def ablation_summary(ctx, touch: str):
     """The touch's ablation survey (run or resumed) as :func:`summarize`'s DataFrame."""
-    from modworm import experiments as ex
+    from modworm import surveys as sv
 
     base = ctx.spec(touch, {"duration_s": ctx.touch_duration_s})
-    survey = ex.ablation_survey(
+    survey = sv.ablation_survey(
         base, targets=TARGETS[touch], random_pairs_n=random_pairs_n(ctx, touch), seed=0
     )
     return ctx.survey(survey_name(ctx, touch), survey)
@@ -210,13 +210,13 @@ def _noise_n(ctx) -> int:
 
 
 def noise_summary(ctx, ablated: bool):
-    from modworm import experiments as ex
+    from modworm import surveys as sv
 
     over = {"duration_s": 14.0}
     if ablated:
         over["model.ablate.neurons"] = ["AVAL", "AVAR"]
     base = ctx.spec("gentle-posterior", over)
-    survey = ex.noise_survey(base, n=_noise_n(ctx), noise=0.1, seed=0)
+    survey = sv.noise_survey(base, n=_noise_n(ctx), noise=0.1, seed=0)
     name = ("noise-ava" if ablated else "noise-control") + ("-quick" if ctx.quick else "")
     return ctx.survey(name, survey), name
 

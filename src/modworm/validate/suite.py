@@ -2,7 +2,7 @@
 
 Every simulation goes through :mod:`modworm.experiments` — a scenario's spec changed by
 dotted keys, :func:`~modworm.experiments.run` for one run, a survey
-(:func:`~modworm.experiments.run_survey`) for ablations and noisy trials — and every
+(:func:`~modworm.surveys.run_survey`) for ablations and noisy trials — and every
 result is cached in the output folder, so a second ``modworm validate`` (or
 ``modworm report``) on the same folder reuses them::
 
@@ -159,7 +159,7 @@ class Context:
 
     def survey(self, name: str, survey) -> Any:
         """Run (or resume) a survey into ``surveys/<name>``; its summary DataFrame."""
-        from modworm import experiments as ex
+        from modworm import surveys as sv
 
         store = self.out_dir / "surveys" / name
         self.used[name] = {
@@ -172,9 +172,9 @@ class Context:
         n = len(survey.variants)
         self.say(f"    survey {name}: {n} runs (resumes {store}) …")
         t = time.perf_counter()
-        ex.run_survey(survey, store, command=f"modworm validate ({name})")
+        sv.run_survey(survey, store, command=f"modworm validate ({name})")
         self.say(f"    survey {name}: done in {time.perf_counter() - t:.1f} s")
-        return ex.summarize(store)
+        return sv.summarize(store)
 
 
 @dataclass

@@ -1,7 +1,7 @@
 """Touch responses (Fig. 5A, Control (Wild); Section 3.6.1): the direction of each.
 
 Each touch scenario runs on the chosen model (8 s quick, 14 s full) and is measured as
-the survey rows are (:func:`modworm.experiments.measure.measure`: the mean signed
+the survey rows are (:func:`modworm.surveys.measure.measure`: the mean signed
 speed of the centre of mass along the head direction from 2 s to the end, direction
 forward/backward/none at ±0.02 body lengths/s). Direction claims are exact.
 """
@@ -24,7 +24,7 @@ def touch_run(ctx, touch: str):
 
 
 def direction_measurement(ctx, touch: str, expected: str) -> Measurement:
-    from modworm.experiments.measure import measure
+    from modworm.surveys.measure import measure
 
     m = measure(touch_run(ctx, touch))
     text = f"{m['direction']} ({m['mean_speed_um_s']:+.0f} µm/s, {m['t0_s']:g}–{m['t1_s']:g} s)"

@@ -5,7 +5,7 @@ Each row runs the `gentle-posterior` and `gentle-anterior` scenarios for 8 s (qu
 full suite alike: the duration docs/variations.md measured them at) on the chosen
 model with the variation of :mod:`modworm.variations` applied (``model.variations``
 of the run spec), cached as ``runs/<touch>+<variation>.nc``, and measures each run's
-direction as the touch claims do (:func:`modworm.experiments.measure.measure`: mean
+direction as the touch claims do (:func:`modworm.surveys.measure.measure`: mean
 signed speed 2 s → end, ±0.02 body lengths/s). The base model's row uses the plain
 touch runs (the quick suite's, or 8 s runs of its own in the full suite). Directions
 are exact.
@@ -121,7 +121,7 @@ def _run(ctx, touch: str, variation: str | None):
 def directions(ctx, variation: str | None) -> dict:
     """Run (or reuse) both touches with ``variation`` (None: the base model) and
     measure them: ``{"directions", "speeds_bl_s", "runs"}``."""
-    from modworm.experiments.measure import measure
+    from modworm.surveys.measure import measure
 
     dirs, speeds, runs = [], [], []
     for touch in TOUCHES:

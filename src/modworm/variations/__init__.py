@@ -10,13 +10,23 @@ registry (:func:`variations`, ``modworm variations list``):
 * ``all`` — updated-connectome + lgc55 + channels
 
 :func:`optimized_connectome` makes the variation "updated connectome × fitted scale
-factors" (Table 1 row 2) from a fit's result.
+factors" (Table 1 row 2) from a fit's result; :class:`ConnectionScales`
+(``variations/scales.py``) is how such factors apply to a model (:mod:`modworm.fitting`
+fits them). The Table 1 comparison runs ensembles: it is
+:mod:`modworm.surveys.compare`.
 
 >>> from modworm.variations import get_variation, lgc55   # doctest: +SKIP
 >>> model = get_variation("lgc55")(default_model())
 >>> model = lgc55(neurons=["AVB"])(default_model())
 """
 
+# each variation module registers its variation on import (the registry's built-ins)
+from modworm.variations import (  # noqa: F401
+    all_variations,
+    channels,
+    static_synapses,
+    updated_connectome,
+)
 from modworm.variations.lgc55 import LGC55_EXPRESSING, TYRAMINERGIC, lgc55, lgc55_polarity
 from modworm.variations.optimized import optimized_connectome
 from modworm.variations.registry import (
@@ -27,10 +37,12 @@ from modworm.variations.registry import (
     variation_names,
     variations,
 )
+from modworm.variations.scales import ConnectionScales
 
 __all__ = [
     "LGC55_EXPRESSING",
     "TYRAMINERGIC",
+    "ConnectionScales",
     "Variation",
     "apply_variations",
     "get_variation",

@@ -5,6 +5,7 @@ membranes from :mod:`modworm.neural.channels` (CHANNELS.md), attached with
 
 from __future__ import annotations
 
+from modworm.neural.channels import PRESETS
 from modworm.variations.registry import Variation, register
 
 __all__ = ["NONLINEAR_CHANNELS", "with_awa_avl"]
@@ -12,8 +13,6 @@ __all__ = ["NONLINEAR_CHANNELS", "with_awa_avl"]
 
 def with_awa_avl(system):
     """``system`` with the AWA and AVL channel models on AWAL, AWAR and AVL."""
-    from modworm.neural.channels import PRESETS
-
     membranes = {}
     for _cls, (make, names) in PRESETS.items():
         for nm in names:

@@ -17,7 +17,9 @@ from pathlib import Path
 import numpy as np
 
 from modworm._errors import ModwormError
+from modworm.io import load_npy
 from modworm.variations.registry import Variation
+from modworm.variations.scales import ConnectionScales
 
 __all__ = ["optimized_connectome"]
 
@@ -35,8 +37,6 @@ def _from_store(path: Path) -> tuple[np.ndarray, str | None]:
         spec = json.loads(meta.read_text()).get("spec")
         if isinstance(spec, str):
             connectome = tomllib.loads(spec).get("model", {}).get("connectome")
-    from modworm.io import load_npy
-
     return load_npy(alpha_file, what="scale factors file"), connectome
 
 
@@ -51,8 +51,8 @@ def optimized_connectome(
     Parameters
     ----------
     alpha:
-        The factors (one per connection of
-        :meth:`modworm.fitting.ConnectionScales.of` the model on ``connectome``): an
+        The factors (one per connection of :meth:`ConnectionScales.of
+        <modworm.variations.scales.ConnectionScales.of>` the model on ``connectome``): an
         array, a ``.npy`` file, or a fit store folder (its ``best_alpha.npy``; its
         ``meta.json`` names the connectome the fit ran on).
     connectome:
@@ -63,16 +63,12 @@ def optimized_connectome(
 
     Ensembles add ±10 % noise on every weight per trial, as for the updated connectome.
     """
-    from modworm.fitting import ConnectionScales
-
     store_connectome = None
     if isinstance(alpha, str | os.PathLike):
         p = Path(alpha)
         if p.is_dir():
             a, store_connectome = _from_store(p)
         elif p.is_file():
-            from modworm.io import load_npy
-
             a = load_npy(p, what="scale factors file")
         else:
             raise ModwormError(

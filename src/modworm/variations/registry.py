@@ -15,6 +15,8 @@ from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
 from modworm._errors import ModwormError, UnknownNameError, name_hint
+from modworm.data import load_connectome
+from modworm.neural import BASE_PARAMETERS, GradedSynapses, NervousSystem
 
 __all__ = [
     "Variation",
@@ -128,8 +130,6 @@ class Variation:
 
 
 def _on_system(model, fn):
-    from modworm.neural import NervousSystem
-
     if isinstance(model, NervousSystem):
         return fn(model)
     ns = getattr(model, "nervous_system", None)
@@ -146,11 +146,6 @@ def _rebuilt_on(system, connectome: str):
     Only for systems built by :meth:`NervousSystem.from_connectome` with the base
     modules (the variation that changes the synapse module or polarity must come after).
     """
-    import dataclasses as dc
-
-    from modworm.data import load_connectome
-    from modworm.neural import BASE_PARAMETERS, GradedSynapses, NervousSystem
-
     if not isinstance(system.synapse, GradedSynapses) or system.config.get("custom_polarity"):
         raise ModwormError(
             "the updated-connectome variation rebuilds the nervous system from "
@@ -158,8 +153,8 @@ def _rebuilt_on(system, connectome: str):
             "module or polarity), or set model.connectome in the run spec."
         )
     params = system.config.get("parameters") or {}
-    fields = {f.name for f in dc.fields(BASE_PARAMETERS)}
-    p = dc.replace(BASE_PARAMETERS, **{k: v for k, v in params.items() if k in fields})
+    fields = {f.name for f in dataclasses.fields(BASE_PARAMETERS)}
+    p = dataclasses.replace(BASE_PARAMETERS, **{k: v for k, v in params.items() if k in fields})
     new = NervousSystem.from_connectome(load_connectome(connectome), p)
     if tuple(new.neurons) != tuple(system.neurons):
         raise ModwormError(
@@ -185,24 +180,16 @@ def register(variation: Variation) -> Variation:
     return variation
 
 
-def _load() -> None:
-    # the variation modules register themselves on import
-    from modworm.variations import (  # noqa: F401
-        all_variations,
-        channels,
-        lgc55,
-        static_synapses,
-        updated_connectome,
-    )
-
-
 #: Listing order of the built-in variations (the paper's Table 1 rows); others follow.
 _ORDER = ("static-synapses", "channels", "updated-connectome", "lgc55", "all")
 
 
 def variations() -> dict[str, Variation]:
-    """Every registered variation by name (Table 1 order, then registration order)."""
-    _load()
+    """Every registered variation by name (Table 1 order, then registration order).
+
+    The built-in ones register themselves when :mod:`modworm.variations` is imported
+    (its ``__init__`` imports each variation module), which any import of this module
+    does first."""
     names = [n for n in _ORDER if n in _REGISTRY] + [n for n in _REGISTRY if n not in _ORDER]
     return {n: _REGISTRY[n] for n in names}
 

@@ -3,14 +3,13 @@
 
 from __future__ import annotations
 
+from modworm.neural.static_synapse import with_static_synapses
 from modworm.variations.registry import Variation, register
 
 __all__ = ["STATIC_SYNAPSES"]
 
 
 def _static(system):
-    from modworm.neural.static_synapse import with_static_synapses
-
     return with_static_synapses(system)
 
 

@@ -1,5 +1,9 @@
 """Per-connection scale factors α (SM §XIII): one factor per existing connection.
 
+A model change like the other variations (the fitted connectome of Table 1 row 2,
+:func:`~modworm.variations.optimized_connectome`, is α applied); :mod:`modworm.fitting`
+fits α.
+
 The paper optimises a factor :math:`\\alpha_{ij}` on every existing synapse weight and
 every existing gap junction of the connectome (5146 factors for its data), each in
 ``[0.5, 1.5]``. :class:`ConnectionScales` fixes which connections those are for one
@@ -16,9 +20,12 @@ from __future__ import annotations
 
 import dataclasses
 
+import equinox as eqx
+import jax.numpy as jnp
 import numpy as np
 
 from modworm._errors import ModwormError
+from modworm.neural.gap_junction import GapJunctions
 
 __all__ = ["DEFAULT_RANGE", "ConnectionScales"]
 
@@ -27,8 +34,6 @@ DEFAULT_RANGE = (0.5, 1.5)
 
 
 def _gap_weights(system):
-    from modworm.neural.gap_junction import GapJunctions
-
     found = [c for c in system.currents if isinstance(c, GapJunctions)]
     if len(found) != 1:
         raise ModwormError(
@@ -108,8 +113,6 @@ class ConnectionScales:
 
     def clip(self, alpha):
         """α clipped to the range (NumPy or JAX arrays)."""
-        import jax.numpy as jnp
-
         mod = np if isinstance(alpha, np.ndarray) else jnp
         return mod.clip(alpha, self.low, self.high)
 
@@ -123,8 +126,6 @@ class ConnectionScales:
 
     def factor_matrices(self, alpha):
         """``(syn, gap)`` factor matrices (n × n; ones off the connections; gap symmetric)."""
-        import jax.numpy as jnp
-
         self.check(alpha)
         alpha = jnp.asarray(alpha)
         n = self.n_neurons
@@ -138,10 +139,6 @@ class ConnectionScales:
 
         Traceable (``jit``, ``grad``, ``vmap``): only array operations on the weights.
         """
-        import equinox as eqx
-
-        from modworm.neural.gap_junction import GapJunctions
-
         system = getattr(model, "nervous_system", model)
         if system.n != self.n_neurons:
             raise ModwormError(

@@ -11,7 +11,7 @@ import math
 import os
 
 from modworm._errors import ModwormError
-from modworm.experiments.store import ResultStore
+from modworm.surveys.store import ResultStore
 
 __all__ = ["SUMMARY_COLUMNS", "group_summary", "summarize", "summary_text"]
 

@@ -5,6 +5,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from pathlib import Path
+
+from modworm._errors import ModwormError
+from modworm.cli._flags import FORMATTER
 
 EXAMPLES = """examples:
   # match the eigenworm coefficients of a run with random scale factors (seed 1)
@@ -24,9 +28,9 @@ EXAMPLES = """examples:
   modworm fit ga forward --loss speed --budget 200 --store fit_dask --scheduler tcp://head:8786"""
 
 
-def add_fit_parser(sub, fmt) -> None:
+def add_parser(subparsers) -> None:
     """Add ``modworm fit`` to the command line's subparsers."""
-    p = sub.add_parser(
+    p = subparsers.add_parser(
         "fit",
         help="fit per-connection scale factors (SM §XIII): genetic algorithm or gradient",
         description="Fit one scale factor per existing synapse and gap junction (range "
@@ -36,7 +40,7 @@ def add_fit_parser(sub, fmt) -> None:
         "generation/step is written to --store; the same command again continues from it "
         "(docs/fitting.md).",
         epilog=EXAMPLES,
-        formatter_class=fmt,
+        formatter_class=FORMATTER,
     )
     p.add_argument("method", choices=["ga", "gradient"])
     p.add_argument("spec", metavar="SPEC_OR_SCENARIO", help="a scenario name or a .toml spec")
@@ -77,7 +81,7 @@ def add_fit_parser(sub, fmt) -> None:
     gr.add_argument("--lr", type=float, default=0.02, help="learning rate (default 0.02)")
     gr.add_argument("--optimizer", choices=["adam", "sgd"], default="adam")
     gr.add_argument("--chunk-steps", type=int, default=10, help="grid steps per checkpoint")
-    p.set_defaults(func=_cmd_fit)
+    p.set_defaults(func=run)
 
 
 def _file(text: str):
@@ -93,8 +97,7 @@ def _runs_in_budget(budget: float, duration: float) -> int:
 def _check_budget(args: argparse.Namespace, n_evals: int) -> None:
     """Refuse a budget below the first generation (GA) or the first step (gradient) of a
     new store, naming the smallest budget that works; a store with records continues."""
-    from modworm._errors import ModwormError
-    from modworm.fitting.store import FitStore
+    from modworm.fitting.store import FitStore  # heavy: loaded when the command runs
 
     ga = args.method == "ga"
     if FitStore(args.store, "generation" if ga else "step").last() is not None:
@@ -118,31 +121,17 @@ def _check_budget(args: argparse.Namespace, n_evals: int) -> None:
     )
 
 
-def _cmd_fit(args: argparse.Namespace) -> int:
-    import numpy as np
+def _check_args(args: argparse.Namespace) -> int:
+    """Refuse bad flags before any work; the number of runs the budget pays for."""
+    # heavy: loaded when the command runs
+    from modworm.experiments._validate import check_seed
+    from modworm.surveys.backends import check_scheduler_address
 
-    from modworm._errors import ModwormError
-    from modworm._jax import ensure_x64
-    from modworm.experiments.overrides import parse_assignment
-    from modworm.experiments.runner import load_spec
-    from modworm.fitting import (
-        FitProblem,
-        GAConfig,
-        GradientConfig,
-        run_ga,
-        run_gradient,
-    )
-    from modworm.fitting.compare import target_task
-
-    ensure_x64()
     if args.scheduler is not None and args.method != "ga":
         raise ModwormError(
             "fit: --scheduler is for the genetic algorithm (fit ga); the gradient method runs "
             "one closed loop at a time in this process: leave out --scheduler."
         )
-    from modworm.experiments._validate import check_seed
-    from modworm.experiments.backends import check_scheduler_address
-
     if args.scheduler is not None:
         check_scheduler_address(args.scheduler)  # before the problem is built
     check_seed(args.seed, "fit: --seed")
@@ -155,32 +144,59 @@ def _cmd_fit(args: argparse.Namespace) -> int:
         )
     n_evals = _runs_in_budget(args.budget, args.duration)
     _check_budget(args, n_evals)  # before any work, and before the store is made
+    return n_evals
+
+
+def _spec(args: argparse.Namespace):
+    """The run spec of every evaluation: --spec, --set, --duration."""
+    # heavy: loaded when the command runs
+    from modworm.experiments.overrides import parse_assignment
+    from modworm.experiments.runner import load_spec
+
     spec = load_spec(args.spec)
     if args.set:
         spec = spec.with_overrides(dict(parse_assignment(s) for s in args.set))
-    spec = spec.with_overrides({"duration_s": args.duration})
-    basis = target = None
-    if args.loss == "eigenworm":
-        from modworm.analysis import load_coefficients, load_eigenworm_basis
+    return spec.with_overrides({"duration_s": args.duration})
 
-        if not args.basis:
-            raise ModwormError("fit --loss eigenworm needs --basis FILE (48 × K eigenworms).")
-        path, var = _file(args.basis)
-        basis = load_eigenworm_basis(path, variable=var)
-        given = [args.target, args.target_alpha_seed, args.target_wave]
-        if sum(x is not None for x in given) != 1:
-            raise ModwormError(
-                "fit --loss eigenworm needs one of --target FILE (coefficients), "
-                "--target-alpha-seed N (the coefficients of a run with random factors) or "
-                "--target-wave LAMBDA (an ideal travelling sine wave)."
-            )
-        if args.target is not None:
-            path, var = _file(args.target)
-            target = load_coefficients(path, variable=var)
-        if args.target_wave is not None:
-            from modworm.analysis import travelling_wave_coefficients
 
-            target = travelling_wave_coefficients(basis, wavelength_bl=args.target_wave)
+def _eigenworm_targets(args: argparse.Namespace):
+    """The eigenworm basis and the target coefficients of --target or --target-wave
+    (None, None unless --loss eigenworm; target None for --target-alpha-seed)."""
+    if args.loss != "eigenworm":
+        return None, None
+    # heavy: loaded when the command runs
+    from modworm.analysis import (
+        load_coefficients,
+        load_eigenworm_basis,
+        travelling_wave_coefficients,
+    )
+
+    if not args.basis:
+        raise ModwormError("fit --loss eigenworm needs --basis FILE (48 × K eigenworms).")
+    path, var = _file(args.basis)
+    basis = load_eigenworm_basis(path, variable=var)
+    target = None
+    given = [args.target, args.target_alpha_seed, args.target_wave]
+    if sum(x is not None for x in given) != 1:
+        raise ModwormError(
+            "fit --loss eigenworm needs one of --target FILE (coefficients), "
+            "--target-alpha-seed N (the coefficients of a run with random factors) or "
+            "--target-wave LAMBDA (an ideal travelling sine wave)."
+        )
+    if args.target is not None:
+        path, var = _file(args.target)
+        target = load_coefficients(path, variable=var)
+    if args.target_wave is not None:
+        target = travelling_wave_coefficients(basis, wavelength_bl=args.target_wave)
+    return basis, target
+
+
+def _problem(args: argparse.Namespace, spec, basis, target):
+    """The fit problem and its target (that of --target-alpha-seed when asked for)."""
+    # heavy: loaded when the command runs
+    from modworm.fitting import FitProblem
+    from modworm.fitting.compare import target_task
+
     dt = float(spec.resolve().dt_s)
     if args.loss == "eigenworm" and target is None:
         problem, _, target = target_task(
@@ -193,6 +209,74 @@ def _cmd_fit(args: argparse.Namespace) -> int:
             spec, args.loss, duration_s=args.duration, dt_s=dt, t0_s=args.t0, basis=basis,
             target=tg, chunk_steps=args.chunk_steps,
         )  # fmt: skip
+    return problem, target
+
+
+def _ga(args: argparse.Namespace, problem, spec, basis, target, meta: dict, n_evals: int):
+    """The genetic algorithm's result (populations here, or on --scheduler's cluster)."""
+    # heavy: loaded when the command runs
+    from modworm.fitting import GAConfig, run_ga
+
+    cfg = GAConfig(
+        population=args.population, generations=args.generations, crossover=args.crossover,
+        mutation=args.mutation, gene_rate=args.gene_rate, sigma=args.sigma,
+        elite=args.elite, seed=args.seed,
+    )  # fmt: skip
+    evaluate = problem.evaluate_population
+    pool = None
+    if args.scheduler is not None:
+        # heavy: loaded when the command runs
+        from modworm.fitting.dask_population import DaskPopulation, ProblemDescription
+
+        tg = args.speed_target if args.loss == "speed" else target
+        description = ProblemDescription.of(
+            spec, args.loss, duration_s=args.duration, dt_s=problem.dt_s, t0_s=args.t0,
+            basis=basis if args.loss == "eigenworm" else None, target=tg,
+        )  # fmt: skip
+        evaluate = pool = DaskPopulation(description, args.scheduler)
+        print(f"populations on the Dask scheduler {pool.address} "
+              f"({pool.n_workers()} workers now)", flush=True)  # fmt: skip
+    try:
+        return run_ga(
+            evaluate, problem.scales.size, cfg, store=args.store,
+            meta=meta, budget_evaluations=n_evals, worm_seconds_per_evaluation=args.duration,
+            progress=lambda h: print(f"generation {h['generation']}: best "
+                                     f"{h['best_loss']:.6g} ({h['worm_seconds']:g} worm-s)",
+                                     flush=True),
+        )  # fmt: skip
+    finally:
+        if pool is not None:
+            pool.close()
+
+
+def _gradient(args: argparse.Namespace, problem, meta: dict, n_evals: int):
+    """The gradient method's result."""
+    # heavy: loaded when the command runs
+    from modworm.fitting import GradientConfig, run_gradient
+
+    cfg = GradientConfig(steps=n_evals, learning_rate=args.lr, optimizer=args.optimizer)
+    return run_gradient(
+        problem.value_and_grad, problem.scales.ones(), cfg, store=args.store, meta=meta,
+        budget_evaluations=n_evals, worm_seconds_per_evaluation=args.duration,
+        progress=lambda h: print(f"step {h['step']}: loss {h['loss']:.6g} "
+                                 f"({h['worm_seconds']:g} worm-s)", flush=True),
+    )  # fmt: skip
+
+
+def run(args: argparse.Namespace) -> int:
+    # heavy: loaded when the command runs; the packages the helpers use are imported
+    # here, in this order, before float64 is switched on (as the command always did)
+    import numpy as np
+
+    from modworm._jax import ensure_x64
+    from modworm.experiments import overrides, runner  # noqa: F401
+    from modworm.fitting import compare  # noqa: F401
+
+    ensure_x64()
+    n_evals = _check_args(args)
+    spec = _spec(args)
+    basis, target = _eigenworm_targets(args)
+    problem, target = _problem(args, spec, basis, target)
     meta = {
         "spec": spec.resolve().to_toml(),
         "loss": args.loss,
@@ -204,45 +288,9 @@ def _cmd_fit(args: argparse.Namespace) -> int:
           f"{problem.scales.n_gap} gap), loss {problem.loss.description}, budget "
           f"{args.budget} worm-s = {n_evals} runs of {args.duration} s", flush=True)  # fmt: skip
     if args.method == "ga":
-        cfg = GAConfig(
-            population=args.population, generations=args.generations, crossover=args.crossover,
-            mutation=args.mutation, gene_rate=args.gene_rate, sigma=args.sigma,
-            elite=args.elite, seed=args.seed,
-        )  # fmt: skip
-        evaluate = problem.evaluate_population
-        pool = None
-        if args.scheduler is not None:
-            from modworm.fitting.dask_population import DaskPopulation, ProblemDescription
-
-            tg = args.speed_target if args.loss == "speed" else target
-            description = ProblemDescription.of(
-                spec, args.loss, duration_s=args.duration, dt_s=problem.dt_s, t0_s=args.t0,
-                basis=basis if args.loss == "eigenworm" else None, target=tg,
-            )  # fmt: skip
-            evaluate = pool = DaskPopulation(description, args.scheduler)
-            print(f"populations on the Dask scheduler {pool.address} "
-                  f"({pool.n_workers()} workers now)", flush=True)  # fmt: skip
-        try:
-            res = run_ga(
-                evaluate, problem.scales.size, cfg, store=args.store,
-                meta=meta, budget_evaluations=n_evals, worm_seconds_per_evaluation=args.duration,
-                progress=lambda h: print(f"generation {h['generation']}: best "
-                                         f"{h['best_loss']:.6g} ({h['worm_seconds']:g} worm-s)",
-                                         flush=True),
-            )  # fmt: skip
-        finally:
-            if pool is not None:
-                pool.close()
+        res = _ga(args, problem, spec, basis, target, meta, n_evals)
     else:
-        cfg = GradientConfig(steps=n_evals, learning_rate=args.lr, optimizer=args.optimizer)
-        res = run_gradient(
-            problem.value_and_grad, problem.scales.ones(), cfg, store=args.store, meta=meta,
-            budget_evaluations=n_evals, worm_seconds_per_evaluation=args.duration,
-            progress=lambda h: print(f"step {h['step']}: loss {h['loss']:.6g} "
-                                     f"({h['worm_seconds']:g} worm-s)", flush=True),
-        )  # fmt: skip
-    from pathlib import Path
-
+        res = _gradient(args, problem, meta, n_evals)
     out = Path(args.store)
     np.save(out / "best_alpha.npy", res.best_alpha)
     summary = {

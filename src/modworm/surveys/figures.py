@@ -1,4 +1,9 @@
-"""Velocity bars of a survey, normalised to the control (Fig. 5A style)."""
+"""Velocity bars of a survey, normalised to the control (Fig. 5A style).
+
+The one picture of :mod:`modworm.surveys` (the survey table it draws is
+:func:`~modworm.surveys.results.summarize`'s); drawn with the helpers of
+:mod:`modworm.plot`, loaded when a figure is drawn (Matplotlib is heavy to import).
+"""
 
 from __future__ import annotations
 
@@ -9,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from modworm._errors import ModwormError
-from modworm.plot._common import check_figure_args, figure_path, new_figure, save_figure
+from modworm.surveys.results import summarize
 
 __all__ = ["velocity_bars"]
 
@@ -34,7 +39,7 @@ def velocity_bars(
     Parameters
     ----------
     summary:
-        The ``pandas.DataFrame`` of :func:`modworm.experiments.results.summarize`, or a
+        The ``pandas.DataFrame`` of :func:`modworm.surveys.results.summarize`, or a
         store folder.
     out_path:
         ``.png``, ``.pdf`` or ``.svg``, written atomically.
@@ -46,14 +51,15 @@ def velocity_bars(
     pathlib.Path
         ``out_path``.
     """
-    caller = "modworm.plot.velocity_bars"
-    if isinstance(summary, (str, os.PathLike)):
-        from modworm.experiments.results import summarize
+    # Matplotlib (through modworm.plot) only when a figure is drawn: heavy to import
+    from modworm.plot._common import check_figure_args, figure_path, new_figure, save_figure
 
+    caller = "modworm.surveys.velocity_bars"
+    if isinstance(summary, (str, os.PathLike)):
         summary = summarize(summary)
     if not hasattr(summary, "columns") or "normalised_velocity" not in summary.columns:
         raise ModwormError(
-            f"{caller} needs the table of modworm.experiments.results.summarize (or a store "
+            f"{caller} needs the table of modworm.surveys.results.summarize (or a store "
             f"folder); got {type(summary).__name__}."
         )
     path, fmt = figure_path(out_path, caller)

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import sys
+
+from modworm.cli._flags import FORMATTER
 
 EXAMPLES = """examples:
   modworm report --out report.html                 # validates (quick) the base model and
@@ -12,9 +15,9 @@ EXAMPLES = """examples:
   modworm report --no-animations --out small.html"""
 
 
-def add_report_parser(sub, fmt) -> None:
+def add_parser(subparsers) -> None:
     """Add ``modworm report`` to the command line's subparsers."""
-    p = sub.add_parser(
+    p = subparsers.add_parser(
         "report",
         help="one self-contained HTML report: validation tables, figures, animations",
         description="Write one HTML file (opens with no network) with the validation "
@@ -25,7 +28,7 @@ def add_report_parser(sub, fmt) -> None:
         "exact specs that made it. Runs `modworm validate` where needed; every run is "
         "cached in --work.",
         epilog=EXAMPLES,
-        formatter_class=fmt,
+        formatter_class=FORMATTER,
     )
     p.add_argument("--out", default="report.html", metavar="FILE", help="the HTML file "
                    "(default report.html)")  # fmt: skip
@@ -40,12 +43,11 @@ def add_report_parser(sub, fmt) -> None:
                    "runs are still reused)")  # fmt: skip
     p.add_argument("--no-animations", action="store_true", help="leave the videos out")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
-    p.set_defaults(func=_cmd_report)
+    p.set_defaults(func=run)
 
 
-def _cmd_report(args: argparse.Namespace) -> int:
-    import sys
-
+def run(args: argparse.Namespace) -> int:
+    # heavy: loaded when the command runs
     from modworm.report import build_report, validate_models
     from modworm.validate import load_report
 

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import argparse
 
+from modworm._errors import ModwormError
+from modworm.cli._flags import FORMATTER
+
 EXAMPLES = """examples:
   modworm export wcon run.nc --out run.wcon              # the midline for tracker tools
   modworm export wcon ens.nc --variant 0,3 --every 5 --out two.wcon
@@ -13,8 +16,6 @@ EXAMPLES = """examples:
 def _variants(text: str | None) -> list[int] | None:
     if not text:
         return None
-    from modworm._errors import ModwormError
-
     try:
         return [int(v) for v in text.split(",") if v.strip()]
     except ValueError:
@@ -23,15 +24,15 @@ def _variants(text: str | None) -> list[int] | None:
         ) from None
 
 
-def add_export_parser(sub, fmt) -> None:
+def add_parser(subparsers) -> None:
     """Add ``modworm export`` to the command line's subparsers."""
-    ex = sub.add_parser(
+    ex = subparsers.add_parser(
         "export",
         help="write a result for other tools: wcon (midline), csv (path and speeds)",
         description="Write a closed-loop result (modworm run) or an ensemble (modworm "
         "ensemble; one worm per variant) in a format other tools read.",
         epilog=EXAMPLES,
-        formatter_class=fmt,
+        formatter_class=FORMATTER,
     )
     ex.add_argument("format", choices=["wcon", "csv"], help="wcon: Worm tracker Commons "
                     "Object Notation (JSON); csv: centre of mass, heading and speeds per "
@@ -43,10 +44,11 @@ def add_export_parser(sub, fmt) -> None:
                     help="physical body length for the units (default 1000)")  # fmt: skip
     ex.add_argument("--every", type=int, default=1, metavar="K",
                     help="wcon: keep every K-th frame (default 1)")  # fmt: skip
-    ex.set_defaults(func=_cmd_export)
+    ex.set_defaults(func=run)
 
 
-def _cmd_export(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
+    # heavy: loaded when the command runs
     from modworm.engine import load_dataset
     from modworm.export import write_path_csv, write_wcon
 

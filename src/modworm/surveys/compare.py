@@ -6,7 +6,7 @@ PLML/R, the posterior touch) and ``pulse-backward`` (6.8 nA into ALML/R and 3 nA
 AVM, the anterior touch), N trials each with ±10 % on the stimulus amplitudes per trial
 (Fig. 7B/C) and, for a variation that asks for it (the updated connectome), ±10 % on
 every connection weight per trial. Direction: the majority of the trials' directions
-(:func:`modworm.experiments.measure.measure`). Eigenworm error (Eq. 34) of the trials'
+(:func:`modworm.surveys.measure.measure`). Eigenworm error (Eq. 34) of the trials'
 mean coefficients against reference coefficients, when given.
 """
 
@@ -21,6 +21,14 @@ from typing import Any
 import numpy as np
 
 from modworm._errors import ModwormError
+from modworm.analysis import eigenworm_coefficients, eigenworm_error
+from modworm.experiments.scenarios import scenario
+from modworm.io import atomic_path
+from modworm.surveys.ensemble import run_ensemble
+from modworm.surveys.ensemble_dataset import member
+from modworm.surveys.variant_lists import noise_variants
+from modworm.surveys.variants import Variant
+from modworm.variations.registry import Variation, get_variation, variation_names
 
 __all__ = [
     "COLUMNS",
@@ -121,9 +129,6 @@ class _WithVariation:
 
 
 def _trials(scenario_name: str, variation, n: int, duration_s: float | None, noise: float):
-    from modworm.experiments import noise_variants, scenario
-    from modworm.experiments.variants import Variant
-
     spec = scenario(scenario_name)
     changes: dict[str, Any] = {}
     if duration_s is not None:
@@ -176,8 +181,6 @@ def mean_ci(values: Sequence[float], level: float = 0.95) -> tuple[float, float]
 
 
 def _entry(v):
-    from modworm.variations.registry import Variation, get_variation
-
     return v if isinstance(v, Variation) else get_variation(v)
 
 
@@ -201,11 +204,6 @@ def compare_variations(
     errors NaN); ``reference_forward/backward``: K reference coefficients each (None:
     NaN errors). Each row's ``trial_records`` lists every trial (:data:`TRIAL_COLUMNS`).
     """
-    from modworm.analysis import eigenworm_coefficients, eigenworm_error
-    from modworm.experiments import run_ensemble
-    from modworm.experiments.ensemble import member
-    from modworm.variations.registry import variation_names
-
     chosen = [_entry(n) for n in (variation_names() if names is None else names)]
     rows: list[dict[str, Any]] = []
     entries: list[Any] = ([None] if include_base else []) + chosen
@@ -325,8 +323,6 @@ def write_table(
     written to a temporary name and renamed into place."""
     import csv
     import io
-
-    from modworm.io import atomic_path
 
     out = Path(out_dir)
     try:

@@ -1,8 +1,7 @@
-"""The ``modworm survey`` and ``modworm results`` commands (parsers and handlers).
+"""``modworm survey ablation|noise|grid|line-search`` and ``modworm results summarize``.
 
-Kept beside :mod:`modworm.cli` (which adds them to its parser) so that the command
-line stays a thin layer: everything here turns strings into the objects of
-:mod:`modworm.experiments` and prints what they return.
+Everything here turns strings into the objects of :mod:`modworm.experiments` (surveys,
+result stores) and prints what they return.
 """
 
 from __future__ import annotations
@@ -14,11 +13,12 @@ import signal
 import sys
 from pathlib import Path
 
-from modworm._errors import ModwormError
+from modworm._errors import ModwormError, Terminated
+from modworm.cli._flags import FORMATTER, check_out, positive_float, progress
 
-__all__ = ["add_results_parser", "add_survey_parser"]
+__all__ = ["add_parser", "run"]
 
-EXAMPLES_SURVEY = """examples:
+EXAMPLES = """examples:
   modworm survey ablation gentle-posterior --targets "AVA;AVD;AVA+AVD" --random-pairs 20 \\
       --duration 6 --store gp_ablations
   modworm survey ablation gentle-anterior --targets "AVAL,AVAR;AVBL,AVBR" --store ga --workers 2
@@ -43,14 +43,12 @@ EXAMPLES_RESULTS = """examples:
 
 
 def _common(p: argparse.ArgumentParser) -> None:
-    from modworm.cli import _positive_float
-
     p.add_argument("source", metavar="NAME|SPEC.toml", help="a scenario name or a run spec file")
     p.add_argument("--store", required=True, metavar="DIR", help="the result store (a folder)")
     g = p.add_argument_group("the base run (each sets a spec key of every variant)")
-    g.add_argument("--duration", type=_positive_float, metavar="S", help="simulated time in s "
+    g.add_argument("--duration", type=positive_float, metavar="S", help="simulated time in s "
                    "[duration_s] (default: the scenario's)")  # fmt: skip
-    g.add_argument("--dt", type=_positive_float, metavar="S", help="grid step in s [dt_s]")
+    g.add_argument("--dt", type=positive_float, metavar="S", help="grid step in s [dt_s]")
     g.add_argument("--seed", type=int, metavar="N", help="seed of the initial state, and of the "
                    "random pairs / noise draws (default: the spec's, 0)")  # fmt: skip
     g.add_argument("--set", action="append", metavar="KEY=VALUE", help="set a spec key of the "
@@ -60,7 +58,7 @@ def _common(p: argparse.ArgumentParser) -> None:
     e.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask cluster "
                    "(tcp://HOST:8786; needs pip install 'modworm[cluster]')")  # fmt: skip
     e.add_argument("--batched", action="store_true", help="run the variants that share a model "
-                   "structure as one vectorised ensemble (experiments.ensemble)")  # fmt: skip
+                   "structure as one vectorised ensemble (surveys.ensemble)")  # fmt: skip
     e.add_argument("--traces", nargs="?", const="netcdf", default=False,
                    choices=["netcdf", "zarr"], help="also keep each run's full result: "
                    "STORE/traces/<id>.nc (netcdf, the default) or <id>.zarr (zarr; needs "
@@ -72,17 +70,23 @@ def _common(p: argparse.ArgumentParser) -> None:
     e.add_argument("--quiet", action="store_true", help="no progress line, no table")
 
 
-def add_survey_parser(sub, fmt) -> None:
+def add_parser(subparsers) -> None:
+    """Add ``modworm survey KIND`` and ``modworm results summarize`` to the command
+    line's subparsers."""
+    _add_survey_parser(subparsers)
+    _add_results_parser(subparsers)
+
+
+def _add_survey_parser(subparsers) -> None:
     """``modworm survey ablation|noise|grid|line-search``."""
-    sv = sub.add_parser(
+    sv = subparsers.add_parser(
         "survey",
-        help="many runs of a scenario into a resumable store: ablations, noise, grids, "
-        "line search",
+        help="many runs of a scenario into a resumable store: ablations, noise, grids, line search",
         description="Run the variants of a survey into a result store (docs/experiments.md, "
         "Surveys): one Parquet row of metrics per run, written atomically; the unablated/"
         "unvaried control is always included. Re-running the command resumes it.",
-        epilog=EXAMPLES_SURVEY,
-        formatter_class=fmt,
+        epilog=EXAMPLES,
+        formatter_class=FORMATTER,
     )
     svsub = sv.add_subparsers(dest="survey", metavar="KIND")
     svsub.required = True
@@ -90,8 +94,8 @@ def add_survey_parser(sub, fmt) -> None:
         "ablation",
         help="ablate neuron groups: a list, pairs from a set, random pairs, neurons "
         "connected to one",
-        epilog=EXAMPLES_SURVEY,
-        formatter_class=fmt,
+        epilog=EXAMPLES,
+        formatter_class=FORMATTER,
     )
     _common(ab)
     g = ab.add_argument_group("what to ablate (any combination; one variant per group)")
@@ -105,31 +109,31 @@ def add_survey_parser(sub, fmt) -> None:
                    "of a set")  # fmt: skip
     g.add_argument("--connected-to", metavar="NEURON", help="each left/right pair of the "
                    "neurons connected to NEURON or class (RIV), as in Section 3.7")  # fmt: skip
-    ab.set_defaults(func=cmd_survey)
+    ab.set_defaults(func=run)
 
     no = svsub.add_parser(
-        "noise", help="trials with ±x per-connection weight noise", formatter_class=fmt,
-        epilog=EXAMPLES_SURVEY,
+        "noise", help="trials with ±x per-connection weight noise", formatter_class=FORMATTER,
+        epilog=EXAMPLES,
     )  # fmt: skip
     _common(no)
     no.add_argument("--n", type=int, required=True, metavar="N", help="number of noisy trials")
     no.add_argument("--noise", type=float, default=0.1, metavar="R", help="relative noise per "
                     "connection, uniform in ±R (default 0.10 = ±10 %%)")  # fmt: skip
-    no.set_defaults(func=cmd_survey)
+    no.set_defaults(func=run)
 
     gr = svsub.add_parser(
-        "grid", help="the product of ranges of spec keys", formatter_class=fmt,
-        epilog=EXAMPLES_SURVEY,
+        "grid", help="the product of ranges of spec keys", formatter_class=FORMATTER,
+        epilog=EXAMPLES,
     )  # fmt: skip
     _common(gr)
     gr.add_argument("--vary", action="append", metavar="KEY=START:STOP:NUM",
                     help="NUM values from START to STOP (or KEY=a,b,c); repeatable: the "
                     "product (default: the spec's [[meta.sweep]] values)")  # fmt: skip
-    gr.set_defaults(func=cmd_survey)
+    gr.set_defaults(func=run)
 
     ls = svsub.add_parser(
         "line-search", help="the stimulus amplitude that maximises the distance in one "
-        "direction (SM IV, Fig. S2)", formatter_class=fmt, epilog=EXAMPLES_SURVEY,
+        "direction (SM IV, Fig. S2)", formatter_class=FORMATTER, epilog=EXAMPLES,
     )  # fmt: skip
     _common(ls)
     ls.add_argument("--key", action="append", required=True, metavar="KEY", help="the spec "
@@ -140,14 +144,14 @@ def add_survey_parser(sub, fmt) -> None:
     ls.add_argument("--direction", choices=["forward", "backward"], default="forward")
     ls.add_argument("--tolerance", type=float, default=0.02, help="relative: of the "
                     "distances this close to the best, the lowest amplitude wins")  # fmt: skip
-    ls.set_defaults(func=cmd_survey)
+    ls.set_defaults(func=run)
 
 
-def add_results_parser(sub, fmt) -> None:
+def _add_results_parser(subparsers) -> None:
     """``modworm results summarize DIR``."""
-    rs = sub.add_parser(
+    rs = subparsers.add_parser(
         "results", help="read a survey's result store", epilog=EXAMPLES_RESULTS,
-        formatter_class=fmt,
+        formatter_class=FORMATTER,
     )  # fmt: skip
     rssub = rs.add_subparsers(dest="action", metavar="ACTION")
     rssub.required = True
@@ -156,16 +160,22 @@ def add_results_parser(sub, fmt) -> None:
         help="one row per variant: mean signed speed (2 s to the end), normalised to the "
         "control, direction, distance",
         epilog=EXAMPLES_RESULTS,
-        formatter_class=fmt,
+        formatter_class=FORMATTER,
     )
     su.add_argument("store", metavar="DIR")
     su.add_argument("--csv", metavar="F.csv", help="also write the table as CSV")
     su.add_argument("--plot", metavar="F.png", help="also draw the velocity bars (Fig. 5A)")
-    su.set_defaults(func=cmd_results)
+    su.set_defaults(func=run)
 
 
 # ---------------------------------------------------------------------------- handlers
+def run(args: argparse.Namespace) -> int:
+    """Handler of ``modworm survey`` and of ``modworm results``."""
+    return _summarize(args) if args.command == "results" else _run_survey(args)
+
+
 def _base_spec(args):
+    # heavy: loaded when the command runs
     from modworm.experiments import RunSpec, load_spec
     from modworm.experiments.overrides import parse_assignment, set_key
 
@@ -181,8 +191,9 @@ def _base_spec(args):
 
 
 def _survey(args):
-    from modworm.experiments import ablation_survey, grid_survey, line_search, noise_survey
+    # heavy: loaded when the command runs
     from modworm.experiments._validate import check_seed
+    from modworm.surveys import ablation_survey, grid_survey, line_search, noise_survey
 
     if args.seed is not None:
         check_seed(args.seed)
@@ -198,7 +209,8 @@ def _survey(args):
         return noise_survey(base, n=args.n, noise=args.noise, seed=args.seed, name=name)
     if args.survey == "grid":
         if not args.vary and not args.quiet:
-            from modworm.experiments.survey import sweep_pairs
+            # heavy: loaded when the command runs
+            from modworm.surveys.survey import sweep_pairs
 
             for key, values in sweep_pairs(base):
                 print(f"meta.sweep: {key} = {', '.join(map(str, values))}", file=sys.stderr)
@@ -217,25 +229,24 @@ def _survey(args):
 
 
 def _raise_interrupt(signum, frame):
-    from modworm._errors import Terminated
-
     raise Terminated  # a KeyboardInterrupt: the command exits 143, the rows kept
 
 
-def cmd_survey(args) -> int:
-    from modworm._progress import TextProgress
-    from modworm.experiments import make_backend, run_survey, summarize
-    from modworm.experiments.results import summary_text
+def _run_survey(args: argparse.Namespace) -> int:
+    # heavy: loaded when the command runs
+    from modworm.surveys import make_backend, run_survey, summarize
+    from modworm.surveys.results import summary_text
 
     survey = _survey(args)
     batch = None
     if args.batched:
         if args.workers or args.scheduler:
             raise ModwormError("--batched runs in this process: leave out --workers/--scheduler.")
-        from modworm.experiments.ensemble import run_variants as batch
+        # heavy: loaded when the command runs
+        from modworm.surveys.ensemble import run_variants as batch
     backend = make_backend(workers=args.workers, scheduler=args.scheduler, batch=batch)
     if args.jax_cache is None:  # local workers share the command line's cache, if it is on
-        import jax
+        import jax  # heavy: loaded when the command runs
 
         cache = None if args.scheduler else (jax.config.jax_compilation_cache_dir or None)
     else:
@@ -249,7 +260,7 @@ def cmd_survey(args) -> int:
     try:
         report = run_survey(
             survey, args.store, backend=backend, traces=args.traces, jax_cache=cache,
-            progress=TextProgress("survey", unit="runs", enabled=not args.quiet),
+            progress=progress(args, "survey", unit="runs"),
             command=command, max_runs=args.max_runs,
         )  # fmt: skip
     finally:
@@ -262,7 +273,7 @@ def cmd_survey(args) -> int:
         with contextlib.suppress(ModwormError):
             print(summary_text(summarize(report.store)))
     if survey.kind == "line-search":
-        from modworm.experiments import ResultStore
+        from modworm.surveys import ResultStore  # heavy: loaded when the command runs
 
         rows = ResultStore(report.store).rows()
         best = survey.best(rows)
@@ -274,14 +285,14 @@ def cmd_survey(args) -> int:
     return 0
 
 
-def cmd_results(args) -> int:
-    from modworm.cli import _check_out
-    from modworm.experiments import ResultStore, summarize
-    from modworm.experiments.results import summary_text
+def _summarize(args: argparse.Namespace) -> int:
+    # heavy: loaded when the command runs
     from modworm.io import atomic_path
+    from modworm.surveys import ResultStore, summarize
+    from modworm.surveys.results import summary_text
 
-    csv = _check_out(args.csv, (".csv",)) if args.csv else None
-    png = _check_out(args.plot, (".png", ".pdf", ".svg")) if args.plot else None
+    csv = check_out(args.csv, (".csv",)) if args.csv else None
+    png = check_out(args.plot, (".png", ".pdf", ".svg")) if args.plot else None
     store = ResultStore(args.store, warn=False)  # damaged rows: moved aside, reported here
     try:
         df = summarize(store)
@@ -300,7 +311,7 @@ def cmd_results(args) -> int:
             df.to_csv(tmp, index=False)
         print(f"wrote {csv}")
     if png is not None:
-        from modworm.plot import velocity_bars
+        from modworm.surveys import velocity_bars  # heavy: loaded when the command runs
 
         velocity_bars(df, png, title=f"{Path(args.store).name}: velocity / control")
         print(f"wrote {png}")

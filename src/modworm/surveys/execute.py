@@ -16,9 +16,9 @@ from collections.abc import Callable
 from pathlib import Path
 
 from modworm._errors import ModwormError
-from modworm.experiments.backends import AbstractBackend, LocalBackend
-from modworm.experiments.store import TRACE_FORMATS, ResultStore
-from modworm.experiments.survey import Survey
+from modworm.surveys.backends import AbstractBackend, LocalBackend
+from modworm.surveys.store import TRACE_FORMATS, ResultStore
+from modworm.surveys.survey import Survey
 
 __all__ = ["SurveyReport", "run_survey"]
 
@@ -56,10 +56,10 @@ def run_survey(
     Parameters
     ----------
     survey:
-        From :func:`~modworm.experiments.survey.ablation_survey`, ``grid_survey``, …
+        From :func:`~modworm.surveys.survey.ablation_survey`, ``grid_survey``, …
     store:
         The store folder (created if needed). One that holds another survey is refused
-        (:class:`~modworm.experiments.store.StoreError`).
+        (:class:`~modworm.surveys.store.StoreError`).
     backend:
         Where the runs execute (default :class:`LocalBackend`); closed at the end.
     traces:

@@ -1,18 +1,19 @@
-"""The ``modworm ensemble`` command (parser and handler).
+"""``modworm ensemble``: N variants of a closed-loop run as one batched computation.
 
-Kept beside :mod:`modworm.cli` (which adds it to its parser): it turns strings into the
-variant lists of :mod:`modworm.experiments.ensemble`, runs them as one batched
-computation and prints one line per variant.
+It turns strings into the variant lists of :mod:`modworm.surveys`, runs
+them as one batched computation and prints one line per variant.
 """
 
 from __future__ import annotations
 
+import argparse
 import math
 import sys
 
 from modworm._errors import ModwormError
+from modworm.cli._flags import FORMATTER, check_out, positive_float, progress
 
-__all__ = ["add_ensemble_parser", "cmd_ensemble"]
+__all__ = ["add_parser", "meta_ensemble_variants", "run", "table", "variants_from_args"]
 
 EXAMPLES = """examples:
   modworm ensemble gentle-posterior --n 64 --noise 0.10 --duration 10 --out gp_noise.nc
@@ -29,11 +30,9 @@ fit --memory-budget). Given several of --ablate-each, --vary, --scales and --n/-
 every combination runs (e.g. each ablation with N noisy trials)."""
 
 
-def add_ensemble_parser(sub, fmt) -> None:
-    """``modworm ensemble NAME|SPEC.toml …``."""
-    from modworm.cli import _positive_float
-
-    p = sub.add_parser(
+def add_parser(subparsers) -> None:
+    """Add ``modworm ensemble NAME|SPEC.toml …`` to the command line's subparsers."""
+    p = subparsers.add_parser(
         "ensemble",
         help="N variants of a closed-loop run as one batched computation: seeds, ±x %% "
         "noise, ablations, grids, amplitudes",
@@ -41,7 +40,7 @@ def add_ensemble_parser(sub, fmt) -> None:
         "(docs/experiments.md, Ensembles), into one result file with a `variant` dimension "
         "and per-variant metrics (mean signed speed 2 s to the end, direction, distances).",
         epilog=EXAMPLES,
-        formatter_class=fmt,
+        formatter_class=FORMATTER,
     )
     p.add_argument("source", metavar="NAME|SPEC.toml", help="a scenario name or a run spec file")
     v = p.add_argument_group("variants (several: every combination)")
@@ -62,15 +61,15 @@ def add_ensemble_parser(sub, fmt) -> None:
     v.add_argument("--seed", type=int, metavar="S", help="first seed of the trials and of the "
                    "noise draws (default: the spec's, 0)")  # fmt: skip
     g = p.add_argument_group("the base run")
-    g.add_argument("--duration", type=_positive_float, metavar="S", help="simulated time in s "
+    g.add_argument("--duration", type=positive_float, metavar="S", help="simulated time in s "
                    "[duration_s] (default: the scenario's)")  # fmt: skip
-    g.add_argument("--dt", type=_positive_float, metavar="S", help="grid step in s [dt_s]")
+    g.add_argument("--dt", type=positive_float, metavar="S", help="grid step in s [dt_s]")
     g.add_argument("--set", action="append", metavar="KEY=VALUE", help="set a spec key of the "
                    "base run (as in modworm run); repeatable")  # fmt: skip
     e = p.add_argument_group("execution and outputs")
     e.add_argument("--batch-size", type=int, metavar="B", help="variants per vectorised batch "
                    "(default: as many as fit --memory-budget)")  # fmt: skip
-    e.add_argument("--memory-budget", type=_positive_float, metavar="GIB", default=2.0,
+    e.add_argument("--memory-budget", type=positive_float, metavar="GIB", default=2.0,
                    help="memory for one batch's arrays, GiB (default 2)")  # fmt: skip
     e.add_argument("--shared-preconditioner", action="store_true", help="solve every "
                    "variant with the base model's neural matrices plus a sparse correction: "
@@ -82,10 +81,11 @@ def add_ensemble_parser(sub, fmt) -> None:
     e.add_argument("--out", required=True, metavar="FILE.nc", help="result file (NetCDF)")
     e.add_argument("--csv", metavar="FILE.csv", help="also write the per-variant table as CSV")
     e.add_argument("--quiet", action="store_true", help="no progress line, no table")
-    p.set_defaults(func=cmd_ensemble)
+    p.set_defaults(func=run)
 
 
-def _base(args):
+def _base(args: argparse.Namespace):
+    # heavy: loaded when the command runs
     from modworm.experiments import RunSpec, load_spec
     from modworm.experiments.overrides import parse_assignment, set_key
 
@@ -96,7 +96,7 @@ def _base(args):
     if args.dt is not None:
         data = set_key(data, "dt_s", args.dt)
     if args.seed is not None:
-        from modworm.experiments._validate import check_seed
+        from modworm.experiments._validate import check_seed  # heavy: loaded when the command runs
 
         data = set_key(data, "seeds", [check_seed(args.seed)])
     for text in args.set or []:
@@ -122,7 +122,7 @@ def meta_ensemble_variants(base, *, seed: int | None = None) -> list | None:
     variation, e.g. Fig. 7B: 10 trials, ±10 % on the stimulus), or None when it has no
     ``trials``. ``applies_to`` keys starting with ``stimulus`` vary the stimulus
     amplitudes; ``weights`` and ``params`` are the noise targets of the same names."""
-    from modworm.experiments import ensemble as en
+    from modworm import surveys as en  # heavy: loaded when the command runs
 
     m = base.resolve().meta.ensemble
     if not m.trials:
@@ -148,7 +148,7 @@ def meta_ensemble_variants(base, *, seed: int | None = None) -> list | None:
 
 def variants_from_args(args, base) -> list:
     """The variant list the flags ask for (see the command's epilog)."""
-    from modworm.experiments import ensemble as en
+    from modworm import surveys as en  # heavy: loaded when the command runs
 
     if args.noise is not None and args.n is None:
         raise ModwormError("--noise needs --n N (the number of noisy trials), e.g. --n 64.")
@@ -180,25 +180,23 @@ def variants_from_args(args, base) -> list:
     return variants
 
 
-def cmd_ensemble(args) -> int:
-    from modworm._progress import TextProgress
-    from modworm.cli import _check_out
-    from modworm.experiments.ensemble import Ensemble, save_ensemble
+def run(args: argparse.Namespace) -> int:
+    # heavy: loaded when the command runs
+    from modworm.surveys.ensemble import Ensemble, save_ensemble
 
-    out = _check_out(args.out, (".nc",))
+    out = check_out(args.out, (".nc",))
     if args.csv:
-        _check_out(args.csv, (".csv",))
+        check_out(args.csv, (".csv",))
     if args.batch_size is not None and args.batch_size < 1:
         raise ModwormError(f"--batch-size must be a whole number >= 1; got {args.batch_size}.")
     base = _base(args)
     ens = Ensemble(base, variants_from_args(args, base))
     outputs = ("V", "s", "Vth", "V_E", "muscle_force", "body") if args.traces == "all" else None
-    progress = TextProgress(f"ensemble of {len(ens)}", enabled=not args.quiet, unit="worm-s")
     ds = ens.run(
         **({"outputs": outputs} if outputs else {}),
         batch_size=args.batch_size,
         memory_budget_bytes=int(args.memory_budget * 2**30),
-        progress=progress,
+        progress=progress(args, f"ensemble of {len(ens)}", unit="worm-s"),
         shared_preconditioner=args.shared_preconditioner,
     )
     save_ensemble(ds, out)

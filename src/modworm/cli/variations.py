@@ -3,13 +3,14 @@ model variations (paper §3.8, Table 1) and ``compare`` them as Table 1 does."""
 
 from __future__ import annotations
 
+import argparse
 import math
-import os
 import sys
 
 from modworm._errors import ModwormError
+from modworm.cli._flags import FORMATTER, positive_float, reader_gone
 
-__all__ = ["add_variations_parser", "cmd_variations"]
+__all__ = ["add_parser", "run"]
 
 EXAMPLES = """examples:
   modworm variations list
@@ -28,27 +29,25 @@ stimulus (and on every weight for the updated connectome), and writes DIR/table.
 DIR/table.png."""
 
 
-def add_variations_parser(sub, fmt) -> None:
-    """``modworm variations list|compare``."""
-    from modworm.cli import _positive_float
-
-    p = sub.add_parser(
+def add_parser(subparsers) -> None:
+    """Add ``modworm variations list|compare`` to the command line's subparsers."""
+    p = subparsers.add_parser(
         "variations",
         help="the model variations of the paper's Table 1: list them, compare them",
         description="Named variations of the base model (docs/variations.md): static "
         "synapses, non-linear channels, the updated connectome, LGC-55, all combined.",
         epilog=EXAMPLES,
-        formatter_class=fmt,
+        formatter_class=FORMATTER,
     )
     vs = p.add_subparsers(dest="action", required=True, metavar="ACTION")
     ls = vs.add_parser("list", help="name, title and source of every variation")
-    ls.set_defaults(func=cmd_variations)
+    ls.set_defaults(func=run)
     c = vs.add_parser("compare", help="directions and eigenworm errors per variation "
-                      "(Table 1)", epilog=EXAMPLES, formatter_class=fmt)  # fmt: skip
+                      "(Table 1)", epilog=EXAMPLES, formatter_class=FORMATTER)  # fmt: skip
     c.add_argument("names", nargs="*", metavar="NAME", help="variations (default: all)")
     c.add_argument("--trials", type=int, default=10, metavar="N", help="trials per ensemble "
                    "(default 10, as Fig. 7)")  # fmt: skip
-    c.add_argument("--duration", type=_positive_float, default=8.0, metavar="S",
+    c.add_argument("--duration", type=positive_float, default=8.0, metavar="S",
                    help="simulated time per trial, s (default 8)")  # fmt: skip
     c.add_argument("--noise", type=float, default=0.10, metavar="R", help="relative noise "
                    "per trial (default 0.10)")  # fmt: skip
@@ -57,7 +56,7 @@ def add_variations_parser(sub, fmt) -> None:
     ref.add_argument("--reference-coefficients", metavar="FWD[,BWD]", help="reference "
                      "coefficients for forward and backward locomotion (one file: "
                      "both)")  # fmt: skip
-    ref.add_argument("--reference-wave", type=_positive_float, metavar="LAMBDA", help="use "
+    ref.add_argument("--reference-wave", type=positive_float, metavar="LAMBDA", help="use "
                      "the coefficients of an ideal travelling sine wave of wavelength LAMBDA "
                      "body lengths as the reference of both directions (a constructed "
                      "reference, e.g. 0.65; see modworm.analysis."
@@ -69,11 +68,11 @@ def add_variations_parser(sub, fmt) -> None:
     # required, but checked in _compare: after the names, so a misspelt name is named first
     c.add_argument("--out", metavar="DIR", help="folder for table.csv and table.png "
                    "(required)")  # fmt: skip
-    c.set_defaults(func=cmd_variations)
+    c.set_defaults(func=run)
 
 
 def _list() -> int:
-    from modworm.variations import variations
+    from modworm.variations import variations  # heavy: loaded when the command runs
 
     reg = variations()
     w = max(len(n) for n in reg)
@@ -82,12 +81,12 @@ def _list() -> int:
             sys.stdout.write(f"{name:<{w}}  {v.title}: {v.description}  [{v.source}]\n")
         sys.stdout.flush()
     except BrokenPipeError:
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        reader_gone()
     return 0
 
 
 def _references(text: str | None):
-    from modworm.analysis import load_coefficients
+    from modworm.analysis import load_coefficients  # heavy: loaded when the command runs
 
     if not text:
         return None, None
@@ -101,10 +100,11 @@ def _references(text: str | None):
     return fwd, bwd
 
 
-def _compare(args) -> int:
+def _compare(args: argparse.Namespace) -> int:
+    # heavy: loaded when the command runs
     from modworm.analysis import load_eigenworm_basis
+    from modworm.surveys.compare import compare_variations, write_table
     from modworm.variations import get_variation, variation_names
-    from modworm.variations.compare import compare_variations, write_table
 
     if args.trials < 1:
         raise ModwormError(f"--trials must be >= 1; got {args.trials}.")
@@ -126,6 +126,7 @@ def _compare(args) -> int:
             "--reference-coefficients/--reference-wave need --basis (the eigenworm modes)."
         )
     if args.reference_wave:
+        # heavy: loaded when the command runs
         from modworm.analysis import travelling_wave_coefficients
 
         fwd = bwd = travelling_wave_coefficients(basis, wavelength_bl=args.reference_wave)
@@ -137,7 +138,7 @@ def _compare(args) -> int:
     elif fwd is not None:
         note = f"Reference coefficients: {args.reference_coefficients}."
     if args.optimized:
-        from modworm.variations import optimized_connectome
+        from modworm.variations import optimized_connectome  # heavy: loaded when the command runs
 
         names = [*(names or variation_names()), optimized_connectome(args.optimized)]
 
@@ -166,7 +167,7 @@ def _compare(args) -> int:
     return 0
 
 
-def cmd_variations(args) -> int:
+def run(args: argparse.Namespace) -> int:
     """Handler of ``modworm variations``."""
     if args.action == "list":
         return _list()

@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import sys
+
+from modworm._errors import ModwormError
+from modworm.cli._flags import FORMATTER
 
 EXAMPLES = """examples:
   modworm validate --quick                               # the base model, a few minutes
@@ -12,9 +16,9 @@ EXAMPLES = """examples:
   modworm validate --list                                # every claim, no run"""
 
 
-def add_validate_parser(sub, fmt) -> None:
+def add_parser(subparsers) -> None:
     """Add ``modworm validate`` to the command line's subparsers."""
-    p = sub.add_parser(
+    p = subparsers.add_parser(
         "validate",
         help="measure the paper's claims on a model: claim, paper, measured, tolerance, verdict",
         description="Run the paper's claims (touch responses, ablations, avoidance, RIV "
@@ -24,7 +28,7 @@ def add_validate_parser(sub, fmt) -> None:
         "Exits 1 when a required claim fails; a claim the base model is known not to "
         "reproduce is a 'finding' (docs/validation.md).",
         epilog=EXAMPLES,
-        formatter_class=fmt,
+        formatter_class=FORMATTER,
     )
     p.add_argument("--quick", action="store_true", help="the reduced suite: 8 s touch runs, "
                    "fewer random pairs, noise trials and delays (a few minutes)")  # fmt: skip
@@ -44,12 +48,11 @@ def add_validate_parser(sub, fmt) -> None:
                    "--basis the wave-force claims run, else they are not available")  # fmt: skip
     p.add_argument("--list", action="store_true", help="list the claims and exit")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
-    p.set_defaults(func=_cmd_validate)
+    p.set_defaults(func=run)
 
 
-def _cmd_validate(args: argparse.Namespace) -> int:
-    import sys
-
+def run(args: argparse.Namespace) -> int:
+    # heavy: loaded when the command runs
     from modworm.validate import Context, default_dir, registry, run_suite, select
 
     if args.list:
@@ -81,7 +84,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 def _eigenworm_inputs(basis_arg: str | None, refs_arg: str | None):
     """The basis and forward/backward reference coefficients (None when not given)."""
-    from modworm._errors import ModwormError
+    # heavy: loaded when the command runs
     from modworm.analysis import load_coefficients, load_eigenworm_basis
 
     if not refs_arg:
@@ -93,8 +96,7 @@ def _eigenworm_inputs(basis_arg: str | None, refs_arg: str | None):
     parts = [p for p in refs_arg.split(",") if p.strip()]
     if len(parts) > 2:
         raise ModwormError(
-            f"--reference-coefficients takes FWD or FWD,BWD (one or two files); got "
-            f"{refs_arg!r}."
+            f"--reference-coefficients takes FWD or FWD,BWD (one or two files); got {refs_arg!r}."
         )
 
     def split(arg):  # FILE or FILE:VARIABLE (a .mat/.npz variable)

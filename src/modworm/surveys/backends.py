@@ -1,14 +1,14 @@
 """Where a survey's runs execute: this process, a pool of local processes, or Dask.
 
 Every backend takes variants and yields ``(variant, outcome)`` as runs finish, in any
-order; the caller (:func:`~modworm.experiments.execute.run_survey`) writes each outcome
+order; the caller (:func:`~modworm.surveys.execute.run_survey`) writes each outcome
 to the store in this process, so only one process ever writes a store. Each run is
-:func:`modworm.experiments.measure.run_variant`.
+:func:`modworm.surveys.measure.run_variant`.
 
 * :class:`LocalBackend` — one by one in this process (the JIT cache is shared, so after
   the first run each variant of the same structure runs without compiling). Its
   ``batch`` hook takes a function that runs a list of variants of one model structure
-  together — :func:`modworm.experiments.ensemble.run_variants`, the batched ensembles
+  together — :func:`modworm.surveys.ensemble.run_variants`, the batched ensembles
   (``modworm survey … --batched``); without it the runs are serial.
 * :class:`ProcessPoolBackend` — ``workers`` processes on this machine
   (``concurrent.futures`` with the *spawn* start method: JAX is not fork-safe).
@@ -25,8 +25,8 @@ import re
 from collections.abc import Callable, Iterable, Iterator, Sequence
 
 from modworm._errors import ModwormError
-from modworm.experiments.measure import Outcome, run_variant
-from modworm.experiments.variants import Variant
+from modworm.surveys.measure import Outcome, run_variant
+from modworm.surveys.variants import Variant
 
 __all__ = [
     "CLUSTER_INSTALL",

@@ -13,12 +13,17 @@ import math
 import socket
 import time
 import traceback
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import Any, NamedTuple
 
-from modworm.experiments.variants import Variant
+import xarray as xr
 
-if TYPE_CHECKING:  # xarray is imported when a run is measured, not at start-up
-    import xarray as xr
+from modworm import __version__
+from modworm._errors import SimulationBlowUpError
+from modworm._jax import ensure_x64
+from modworm.analysis import locomotion_direction, mean_signed_speed, net_displacement, reversals
+from modworm.experiments.runner import run
+from modworm.surveys.variants import Variant
+from modworm.units import BODY_LENGTH_UM
 
 __all__ = ["METRIC_COLUMNS", "MIN_BOUT_S", "Outcome", "measure", "run_variant", "window_start_s"]
 
@@ -47,7 +52,7 @@ MIN_BOUT_S = 1.0
 class Outcome(NamedTuple):
     """What :func:`run_variant` returns."""
 
-    #: The store's row (see :func:`modworm.experiments.store.ROW_SCHEMA`).
+    #: The store's row (:func:`result_row`; the store checks its columns, ``_ROW_COLUMNS``).
     row: dict[str, Any]
     #: The run's Dataset when traces were asked for and the run finished, else None.
     dataset: xr.Dataset | None
@@ -73,14 +78,6 @@ def measure(ds: xr.Dataset) -> dict[str, Any]:
     backward for at least 1 s" when ``backward_bouts >= 1`` even if its mean speed is
     forward. Results without a body (kind neural) give NaN.
     """
-    from modworm.analysis import (
-        locomotion_direction,
-        mean_signed_speed,
-        net_displacement,
-        reversals,
-    )
-    from modworm.units import BODY_LENGTH_UM
-
     nan = float("nan")
     if "x" not in ds or ds.sizes.get("time", 0) < 3:
         return {
@@ -139,8 +136,6 @@ def run_variant(
     backend:
         Name of the backend, recorded in the row.
     """
-    from modworm.experiments.runner import run
-
     _setup(jax_cache)
     t_start = time.time()
     t0 = time.perf_counter()
@@ -150,12 +145,8 @@ def run_variant(
         ds = run(variant.spec, write=False, transform=variant.transform())
         metrics = measure(ds)
     except Exception as e:  # noqa: BLE001 - a survey records every failure as a row
-        from modworm._errors import SimulationBlowUpError
-
         status = "blowup" if isinstance(e, SimulationBlowUpError) else "error"
         error = _describe_error(e)
-        import xarray as xr
-
         metrics = measure(xr.Dataset())
         ds = None
     wall = time.perf_counter() - t0
@@ -180,8 +171,6 @@ def result_row(
     Shared by :func:`run_variant` and the batched ensemble, so both write the same
     columns in the same order.
     """
-    from modworm import __version__
-
     spec = variant.spec
     row: dict[str, Any] = {
         "variant_id": variant.id,
@@ -215,8 +204,6 @@ _CACHE_SET: list[str] = []
 def _setup(jax_cache: str | None) -> None:
     """float64 JAX, and the persistent compilation cache once per process."""
     import jax
-
-    from modworm._jax import ensure_x64
 
     ensure_x64()
     if jax_cache and not _CACHE_SET:

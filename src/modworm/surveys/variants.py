@@ -3,7 +3,8 @@
 A :class:`Variant` is what a survey runs once and its store keeps one row for. Most of
 what varies lives in the spec itself (ablated neurons, a grid's keys); what a spec
 cannot say — the per-connection weight noise of one trial — is a :class:`WeightNoise`
-next to it. The id hashes both (the resolved spec's TOML and the variant's
+next to it (:class:`ModelNoise` adds the neurons' parameters, for the ensembles). The id
+hashes both (the resolved spec's TOML and the variant's
 description), so the same variant has the same id in every process, on every machine
 and in every later session: a store finds what is already done by id.
 """
@@ -16,12 +17,16 @@ import hashlib
 import json
 from typing import Any
 
+import equinox as eqx
+import jax.numpy as jnp
 import numpy as np
 
 from modworm._errors import ModwormError
 from modworm.experiments.spec import RunSpec
+from modworm.neural import LeakCurrent, NervousSystem
+from modworm.neural.gap_junction import GapJunctions
 
-__all__ = ["VARIANT_KINDS", "Variant", "WeightNoise", "variant_id"]
+__all__ = ["VARIANT_KINDS", "ModelNoise", "Variant", "WeightNoise", "variant_id"]
 
 #: What a variant is, for tables and plots: the unablated/unvaried ``control``, a
 #: ``targeted`` ablation, a ``random-pair`` ablation control, a ``noise`` trial, a
@@ -74,12 +79,6 @@ class WeightNoise:
     def apply(self, model):
         """A copy of a :class:`~modworm.model.WormModel` (or a
         :class:`~modworm.neural.NervousSystem`) with the noisy weights."""
-        import equinox as eqx
-        import jax.numpy as jnp
-
-        from modworm.neural import NervousSystem
-        from modworm.neural.gap_junction import GapJunctions
-
         system = model if isinstance(model, NervousSystem) else model.nervous_system
         syn_f, gap_f = self.factors(system.n)
         currents = tuple(
@@ -105,6 +104,74 @@ class WeightNoise:
     def describe(self) -> dict[str, Any]:
         """``{"relative", "seed", "trial"}`` (JSON)."""
         return {"relative": float(self.relative), "seed": int(self.seed), "trial": int(self.trial)}
+
+
+@dataclasses.dataclass(frozen=True)
+class ModelNoise:
+    """±``relative`` multiplicative noise on the weights and/or neuron parameters of one
+    trial: each value times ``1 + relative·u``, ``u ~ U[-1, 1]``.
+
+    ``on`` ⊆ ``("weights", "params")``. The weights are drawn exactly as
+    :class:`WeightNoise` (``default_rng([seed, trial])``),
+    the parameters by ``default_rng([seed, trial, 1])``, so adding the parameters does
+    not change a trial's weights. :meth:`apply` gives the noisy copy of a
+    :class:`~modworm.model.WormModel` (arrays only: the static structure is unchanged).
+    It stands where a survey variant's :class:`WeightNoise`
+    stands (``Variant.noise``).
+    """
+
+    relative: float
+    seed: int
+    trial: int
+    on: tuple[str, ...] = ("params",)
+
+    def __post_init__(self) -> None:
+        WeightNoise(self.relative, self.seed, self.trial)  # the same checks
+        on = (self.on,) if isinstance(self.on, str) else tuple(self.on)
+        if not on or any(t not in ("weights", "params") for t in on):
+            raise ModwormError(
+                f"ModelNoise.on must name 'weights' and/or 'params'; got {self.on!r} (the "
+                "stimulus amplitudes are varied in the spec: noise_variants(what='stimulus'))."
+            )
+        object.__setattr__(self, "on", tuple(dict.fromkeys(on)))
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            "relative": float(self.relative),
+            "seed": int(self.seed),
+            "trial": int(self.trial),
+            "on": list(self.on),
+        }
+
+    def apply(self, model):
+        """The noisy copy of ``model``."""
+        if "weights" in self.on:
+            model = WeightNoise(self.relative, self.seed, self.trial).apply(model)
+        if "params" in self.on:
+            rng = np.random.default_rng([int(self.seed), int(self.trial), 1])
+            model = model.replace(
+                nervous_system=_noisy_params(model.nervous_system, float(self.relative), rng)
+            )
+        return model
+
+
+def _noisy_params(system, x: float, rng):
+    def noisy(a):
+        a = np.asarray(a, dtype=float)
+        return a * (1.0 + x * rng.uniform(-1.0, 1.0, a.shape))
+
+    system = system.replace(capacitance_nF=noisy(system.capacitance_nF))
+    currents = []
+    for c in system.currents:
+        if isinstance(c, LeakCurrent):
+            c = eqx.tree_at(lambda m: m.conductance_nS, c, noisy(c.conductance_nS))
+            c = eqx.tree_at(lambda m: m.reversal_mV, c, noisy(c.reversal_mV))
+        currents.append(c)
+    syn = system.synapse
+    for name in ("rise_rate_per_s", "decay_rate_per_s", "sigmoid_slope_per_mV"):
+        if hasattr(syn, name):
+            syn = eqx.tree_at(lambda m, k=name: getattr(m, k), syn, noisy(getattr(syn, name)))
+    return system.replace(currents=tuple(currents), synapse=syn)
 
 
 def variant_id(spec_toml: str, description: dict[str, Any]) -> str:
