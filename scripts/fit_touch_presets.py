@@ -4,12 +4,12 @@ Usage::
 
     python scripts/fit_touch_presets.py [path/to/stimuli.npz]
 
-The reference implementation's four touch presets (``stimuli.npz``, MODEL.md §3)
+The reference implementation's four touch presets (``stimuli.npz``, docs/equations.md §3)
 are smooth off-ramp pulses. For each preset this script fits
 
     I(t) = A (1/2 - tanh((t - t_off)/r)/2)   ⇔   log(A/I - 1) = 2 (t - t_off)/r
 
-with A the preset's initial amplitude (MODEL.md §3 table): a linear least-squares
+with A the preset's initial amplitude (docs/equations.md §3 table): a linear least-squares
 fit of log(A/I - 1) against t over the ramp (samples with 1e-6 A < I < (1 - 1e-6) A),
 refined by a non-linear least-squares fit of I itself, then rounded to 10 ms. It
 prints the constants to paste into ``src/modworm/stimulus/_presets.py`` and the

@@ -8,7 +8,7 @@ datasets use (``VB1``), in any letter case. Every other neuron name (``AVAL``,
 Body-wall muscles are named ``M`` + quadrant (``DL``, ``DR``, ``VL``, ``VR``: dorsal or
 ventral, left or right) + a two-digit number from head (01) to tail (24).
 :data:`MUSCLE_NAMES` lists the 96 names segment-major, the row order of the
-neuron-to-muscle map (MODEL.md §4). ``MVL24`` does not exist in the animal. It is
+neuron-to-muscle map (docs/equations.md §4). ``MVL24`` does not exist in the animal. It is
 kept so that every segment has four rows; its row is always zero.
 
 Nothing here reads files at import. :func:`canonical_name` without ``valid`` checks

@@ -1,5 +1,5 @@
 """The integrated worm as a value: nervous system + muscles + body + proprioception
-(MODEL.md §4–§7).
+(docs/equations.md §4–§7).
 
 A :class:`WormModel` is a value made of systems (Module ⊂ System ⊂ Model, paper SM §I):
 change one part with :meth:`WormModel.replace` or ``eqx.tree_at``, build the paper's base
@@ -31,11 +31,11 @@ from modworm.neural import NervousSystem
 
 __all__ = ["FLUIDS", "MUSCLE_MODULES", "WormModel", "default_model"]
 
-#: The fluids by the name a run spec gives (``model.environment.fluid``; MODEL.md §5).
+#: The fluids by the name a run spec gives (``model.environment.fluid``; docs/equations.md §5).
 FLUIDS = {"agar": Fluid.agar, "water": Fluid.water}
 
 #: The muscle activation modules by the name a run spec gives (``model.muscles``;
-#: MODEL.md §4): the static reference map and calcium dynamics.
+#: docs/equations.md §4): the static reference map and calcium dynamics.
 MUSCLE_MODULES = {"static": StaticMuscles, "calcium": CalciumMuscles}
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-H = np.array([1.0] * 20 + [0.1] * 4)  # base-body segment lengths (MODEL.md §5)
+H = np.array([1.0] * 20 + [0.1] * 4)  # base-body segment lengths (docs/equations.md §5)
 N_SEG = 24
 
 

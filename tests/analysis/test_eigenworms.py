@@ -1,4 +1,4 @@
-"""Eigenworm projections and coefficients (MODEL.md §9, Eq. 34)."""
+"""Eigenworm projections and coefficients (docs/equations.md §9, Eq. 34)."""
 
 from __future__ import annotations
 

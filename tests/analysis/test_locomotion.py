@@ -21,7 +21,7 @@ from modworm.analysis import (
 )
 
 BL = 20.4
-H = np.array([1.0] * 20 + [0.1] * 4)  # base-body segment lengths (MODEL.md §5)
+H = np.array([1.0] * 20 + [0.1] * 4)  # base-body segment lengths (docs/equations.md §5)
 
 
 @pytest.mark.parametrize("speed", [0.3 * BL, -0.1 * BL])

@@ -1,4 +1,4 @@
-"""The body right-hand side against a literal transcription of MODEL.md §5, and physics."""
+"""The body right-hand side against a literal transcription of docs/equations.md §5, and physics."""
 
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ N = 24
 def literal_rhs(
     y, F, *, h=None, a=0.325, b=0.325, rho=2.0, E=6e5, CN=2.0, rho_f=2.0, mu=0.01, delta=0.0
 ):
-    """MODEL.md §5 written out with dense matrices, loops and ``np.linalg.inv``."""
+    """docs/equations.md §5 written out with dense matrices, loops and ``np.linalg.inv``."""
     h = np.array([1.0] * 20 + [0.1] * 4) if h is None else np.asarray(h)
     a, b = np.full(N, a), np.full(N, b)
     m = rho * np.pi * a**2 * h

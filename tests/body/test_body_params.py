@@ -1,4 +1,4 @@
-"""Body parameters: defaults, presets, immutability, validation (MODEL.md §5)."""
+"""Body parameters: defaults, presets, immutability, validation (docs/equations.md §5)."""
 
 from __future__ import annotations
 

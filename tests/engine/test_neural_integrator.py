@@ -86,7 +86,7 @@ def test_convergence_order_is_two(base_system, settled, stimulus, duration, sing
     """Error vs h = dt/substeps (1, 2, 4, 8) after the transient: slope ≈ 2 (≥ 1.6).
 
     The time-varying case checks the treatment of the input within a grid step (linear
-    interpolation, MODEL.md §3) and of the moving Vth in the staggered activity update;
+    interpolation, docs/equations.md §3) and of the moving Vth in the staggered activity update;
     its 1-substep error is pre-asymptotic (Crank–Nicolson rings on the stiff voltage
     modes driven by the grid-kinked input), so the slope over 1…8 exceeds 2 there.
     """

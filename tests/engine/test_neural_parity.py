@@ -1,6 +1,6 @@
 """Parity of the nervous-system engine with the reference run and with a SciPy BDF oracle.
 
-* ``run_neural_plm2000_5s.npz`` (the authors' implementation, tight BDF; MODEL.md §2,
+* ``run_neural_plm2000_5s.npz`` (the authors' implementation, tight BDF; docs/equations.md §2,
   reference/README.md): the engine's ΔV = V − Vth after the first second within 2 %
   (relative rms), Vth to 1e-6.
 * Cases the reference never saw (another connectome, ablations, time-varying input into
@@ -10,7 +10,7 @@
 * The SciPy oracle itself reproduces the reference run (~1e-6), which is what entitles
   it to judge the other cases.
 
-Neurons are always mapped by name, never by position (MODEL.md §1).
+Neurons are always mapped by name, never by position (docs/equations.md §1).
 """
 
 from __future__ import annotations

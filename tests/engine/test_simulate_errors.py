@@ -295,7 +295,7 @@ def test_runs_are_reproducible_from_a_seed(base_system, short_run):
 
 
 def test_random_initial_state_distribution():
-    """V(0), s(0) ~ 1e-4 · N(0, 0.94²), independent (MODEL.md §2)."""
+    """V(0), s(0) ~ 1e-4 · N(0, 0.94²), independent (docs/equations.md §2)."""
     V0, s0 = random_initial_state(20000, 123)
     for x in (V0, s0):
         assert abs(x.mean()) < 4 * 0.94e-4 / np.sqrt(20000)

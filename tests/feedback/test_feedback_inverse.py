@@ -1,4 +1,4 @@
-"""Inverse-integration inputs (MODEL.md §7, Eqs. 22–25)."""
+"""Inverse-integration inputs (docs/equations.md §7, Eqs. 22–25)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""ProprioceptiveFeedback (MODEL.md §6, Eqs. 25, 27, 33): timing, operator, delayed voltage."""
+"""ProprioceptiveFeedback (docs/equations.md §6, Eqs. 25, 27, 33): timing, operator, delayed
+voltage."""
 
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ def _map():
 
 def test_steps_round_like_the_reference():
     fb = ProprioceptiveFeedback()
-    assert int(1.18 / 0.01) == 117  # the floating-point trap MODEL.md §6 warns about
+    assert int(1.18 / 0.01) == 117  # the floating-point trap docs/equations.md §6 warns about
     assert fb.steps(0.01) == (118, 60)
     assert fb.steps(0.005) == (236, 120)
     assert ProprioceptiveFeedback(delay_s=0.5, start_s=0.0).steps(0.01) == (0, 50)

@@ -39,7 +39,8 @@ def test_feedback_loop_matches_reference_neural_and_forces(reference_loop):
 
 
 def test_feedback_voltage_is_delayed_projection():
-    """V_E(t_k) = α M⁺ M ΔV(t_k − t_d) from the start step on, zero before (MODEL.md §6)."""
+    """V_E(t_k) = α M⁺ M ΔV(t_k − t_d) from the start step on, zero before
+    (docs/equations.md §6)."""
     from modworm.body import Body
     from modworm.data import load_connectome
     from modworm.engine import simulate_model

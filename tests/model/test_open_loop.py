@@ -1,4 +1,4 @@
-"""Open-loop modes and inverse integration (MODEL.md §6, §7)."""
+"""Open-loop modes and inverse integration (docs/equations.md §6, §7)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""MuscleMap: construction, files, reordering, pseudo-inverse (MODEL.md §4)."""
+"""MuscleMap: construction, files, reordering, pseudo-inverse (docs/equations.md §4)."""
 
 from __future__ import annotations
 

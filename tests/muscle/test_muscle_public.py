@@ -1,4 +1,4 @@
-"""Public neuron-to-muscle maps: Cook 2019 and WormAtlas, signs and scale (MODEL.md §4)."""
+"""Public neuron-to-muscle maps: Cook 2019 and WormAtlas, signs and scale (docs/equations.md §4)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""StaticMuscles (MODEL.md §4): by hand, transformations, parity with the reference run."""
+"""StaticMuscles (docs/equations.md §4): by hand, transformations, parity with the reference run."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Neurons with non-linear channels (docs/channels.md; MODEL.md §8, variation 4).
+"""Neurons with non-linear channels (docs/channels.md; docs/equations.md §8.4).
 
 What is checked:
 

@@ -1,10 +1,10 @@
-"""The nervous-system modules and their composition (MODEL.md §2, Eqs. 1–5).
+"""The nervous-system modules and their composition (docs/equations.md §2, Eqs. 1–5).
 
 Analytic cases (leak relaxation, gap-junction antisymmetry and charge conservation,
 synapse signs, the exact activity update), the resting-potential solve with the
 reference's self-synapse quirk against a hand-built matrix, ablations and polarity,
 parameter validation, replacing a module, and invariance under the build route.
-Everything is compared with formulas written here from MODEL.md, never with numbers
+Everything is compared with formulas written here from docs/equations.md, never with numbers
 produced by the code under test.
 """
 
@@ -56,7 +56,7 @@ def toy_connectome(self_synapse: float = 2.0) -> Connectome:
 
 
 def hand_weights(conn, params=P, polarity=None):
-    """W^g, W^s and E of MODEL.md §2, written from the counts."""
+    """W^g, W^s and E of docs/equations.md §2, written from the counts."""
     Wg = params.gap_conductance_nS * np.asarray(conn.gap, float)
     Ws = params.synapse_conductance_nS * np.asarray(conn.syn, float).T  # Ws[i, j]: j → i
     n = len(conn.neurons)
@@ -71,7 +71,7 @@ def hand_weights(conn, params=P, polarity=None):
 
 
 def hand_derivatives(conn, V, s, I, Vth, V_E=0.0, params=P, polarity=None):
-    """Eqs. 1–5 with explicit sums (MODEL.md §2, §6 for V_E)."""
+    """Eqs. 1–5 with explicit sums (docs/equations.md §2, §6 for V_E)."""
     Wg, Ws, E = hand_weights(conn, params, polarity)
     Vsp = V + V_E
     I_leak = params.leak_conductance_nS * (Vsp - params.leak_reversal_mV)
@@ -84,7 +84,7 @@ def hand_derivatives(conn, V, s, I, Vth, V_E=0.0, params=P, polarity=None):
 
 
 def hand_resting(conn, I=0.0, params=P, s_eq=0.0909, polarity=None):
-    """Vth of MODEL.md §2 with the reference quirk: d excludes j = i, b includes it."""
+    """Vth of docs/equations.md §2 with the reference quirk: d excludes j = i, b includes it."""
     Wg, Ws, E = hand_weights(conn, params, polarity)
     n = len(conn.neurons)
     L = np.diag(Wg.sum(axis=1)) - Wg

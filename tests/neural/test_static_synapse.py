@@ -1,4 +1,4 @@
-"""Static nonlinear synapses (SM §XIV, MODEL.md §8.1): s = σ(β ΔV) replaces Eq. 4.
+"""Static nonlinear synapses (SM §XIV, docs/equations.md §8.1): s = σ(β ΔV) replaces Eq. 4.
 
 The relation itself, the resting terms, the step bound the integrator honours, the
 network run against SciPy on the same equations, and the module swap under jit, vmap

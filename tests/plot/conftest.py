@@ -41,7 +41,7 @@ def closed_loop_dataset(duration_s: float = 2.0, *, stimulus: bool = True) -> xr
     phi = np.pi + 0.6 * np.sin(2 * np.pi * (k[None, :] / 16 - t[:, None] / 1.6))
     h = SEGMENT_LENGTHS
     x1 = -0.3 * 20.4 * t / 14 * 4  # about 0.3 body lengths/s
-    # body points as the reference computes them (MODEL.md §5)
+    # body points as the reference computes them (docs/equations.md §5)
     cx = np.cumsum(
         np.c_[np.zeros(t.size), (h[1:] / 2) * (np.cos(phi[:, :-1]) + np.cos(phi[:, 1:]))], axis=1
     )

@@ -8,7 +8,7 @@ import pytest
 from modworm._errors import UnknownNameError
 from modworm.stimulus import PRESETS, OffRampPulse, preset, stimulus_on_grid
 
-TABLE = {  # MODEL.md §3
+TABLE = {  # docs/equations.md §3
     "gentle_posterior": {"PLML": 3000, "PLMR": 3000},
     "gentle_anterior": {"ALML": 6800, "ALMR": 6800, "AVM": 3000},
     "harsh_posterior": {"PVDL": 4000, "PVDR": 4000, "PDEL": 4000, "PDER": 4000},

@@ -1,4 +1,4 @@
-"""The variation registry (paper §3.8, Table 1; MODEL.md §8): names, sources, and what
+"""The variation registry (paper §3.8, Table 1; docs/equations.md §8): names, sources, and what
 each variation changes — LGC-55 exactly the RIM → expressing reversal potentials."""
 
 from __future__ import annotations

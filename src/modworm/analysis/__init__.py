@@ -1,4 +1,4 @@
-"""Measurements of runs: locomotion, posture, muscles and neural activity (MODEL.md §9).
+"""Measurements of runs: locomotion, posture, muscles and neural activity (docs/equations.md §9).
 
 Every function takes NumPy arrays or a closed-loop result ``xarray.Dataset`` (dims
 ``time``, ``segment``, ``neuron``, …; variables ``x``, ``y``, ``phi``, ``V``,

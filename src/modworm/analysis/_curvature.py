@@ -28,7 +28,7 @@ def curvature_kymograph(
     Parameters
     ----------
     phi:
-        Segment angles (time × segments, rad, head first; MODEL.md §5), or a result
+        Segment angles (time × segments, rad, head first; docs/equations.md §5), or a result
         Dataset with variable ``phi``.
     per_length:
         ``False`` (default): the joint angle in rad. ``True``: divide by the distance

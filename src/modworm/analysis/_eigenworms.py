@@ -1,4 +1,4 @@
-"""Eigenworm decomposition of body postures (MODEL.md §9, SM §XII)."""
+"""Eigenworm decomposition of body postures (docs/equations.md §9, SM §XII)."""
 
 from __future__ import annotations
 

@@ -4,7 +4,7 @@ The paper contrasts two postures of an RIV turn: during *neck straightening* the
 dorsal and ventral forces on the neck balance and cancel, during the *ventral turn*
 a strong net ventral force acts. This module measures that balance from the
 ``muscle_force`` of a closed-loop run (time × 48: dorsal 1..24, then ventral 1..24,
-head first; MODEL.md §4).
+head first; docs/equations.md §4).
 """
 
 from __future__ import annotations

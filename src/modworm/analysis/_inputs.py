@@ -1,6 +1,6 @@
 """Input handling shared by the analyses: arrays or a result Dataset (private).
 
-A closed-loop result Dataset (MODEL.md §5, produced by the engine) has dims ``time``
+A closed-loop result Dataset (docs/equations.md §5, produced by the engine) has dims ``time``
 (s), ``segment`` (24, head first), ``midline_point`` (192), ``muscle`` (48) and
 ``neuron``; variables ``x``, ``y``, ``phi`` (time × segment, body units), ``V``,
 ``Vth`` (time × neuron, mV), ….
@@ -19,7 +19,7 @@ __all__: list[str] = []
 
 LengthUnit = Literal["body_lengths", "um", "body_units"]
 
-#: Segment lengths of the base body (MODEL.md §5): 20 of 1, then 4 of 0.1.
+#: Segment lengths of the base body (docs/equations.md §5): 20 of 1, then 4 of 0.1.
 DEFAULT_SEGMENT_LENGTHS = np.array([1.0] * 20 + [0.1] * 4)
 
 _UNIT_LABEL = {"body_lengths": "body lengths", "um": "µm", "body_units": "body units"}
@@ -48,7 +48,7 @@ def _var(owner: str, ds: xr.Dataset, name: str, dims: tuple[str, ...]) -> np.nda
         raise ModwormError(
             f"`{owner}`: the Dataset has no variable {name!r}; it has "
             f"{sorted(str(v) for v in ds.data_vars)}. Pass arrays instead, or a closed-loop "
-            "result Dataset (MODEL.md §5)."
+            "result Dataset (docs/equations.md §5)."
         )
     da = ds[name]
     if set(da.dims) != set(dims):

@@ -1,4 +1,4 @@
-"""SVD/PCA of neural activity (MODEL.md §9, SM §V)."""
+"""SVD/PCA of neural activity (docs/equations.md §9, SM §V)."""
 
 from __future__ import annotations
 
@@ -96,7 +96,7 @@ def neural_pca(
         The group of each neuron (``"sensory"``, ``"inter"``, ``"motor"``, …), as a
         sequence aligned with the neurons or a name → group mapping.
     discard_s:
-        Transient dropped from the start (s), default 1 (MODEL.md §2).
+        Transient dropped from the start (s), default 1 (docs/equations.md §2).
     n_modes:
         Modes whose weights and projections are returned (default 3).
     n_top:

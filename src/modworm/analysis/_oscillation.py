@@ -1,4 +1,4 @@
-"""Oscillation period and propagation direction of motor-neuron activity (MODEL.md §9).
+"""Oscillation period and propagation direction of motor-neuron activity (docs/equations.md §9).
 
 The paper reads two things off the ventral-cord motor neurons (Fig. 3C, 3G, 6A):
 the period of their membrane-potential oscillation (about 1.8 s for the constant
@@ -29,7 +29,7 @@ __all__ = [
     "oscillation_period",
 ]
 
-#: Transient dropped from the start of a run by default (s, MODEL.md §2).
+#: Transient dropped from the start of a run by default (s, docs/equations.md §2).
 DEFAULT_TRANSIENT_S = 1.0
 
 #: Candidate class pairs of :func:`motor_wave` with ``classes="auto"``: the B type
@@ -312,7 +312,7 @@ def oscillation_period(
         Frame times (s), a regular grid.
     t0_s, t1_s:
         Window (s, ends included); default from 1 s after the first frame (the
-        transient of MODEL.md §2) to the end.
+        transient of docs/equations.md §2) to the end.
     band_hz:
         Frequencies considered (Hz), default (0.1, 5): periods of 0.2–10 s; the
         autocorrelation is searched up to half the window.

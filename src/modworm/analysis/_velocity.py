@@ -1,4 +1,4 @@
-"""Signed locomotion velocity along the head direction (MODEL.md §9)."""
+"""Signed locomotion velocity along the head direction (docs/equations.md §9)."""
 
 from __future__ import annotations
 
@@ -47,7 +47,7 @@ def head_direction(
     Parameters
     ----------
     x, y:
-        Body points (time × points, body units; point 0 is the head, MODEL.md §5), or
+        Body points (time × points, body units; point 0 is the head, docs/equations.md §5), or
         a result Dataset as ``x``.
     posterior_index:
         0-based index of the posterior point (default -1, the tail tip).
@@ -111,7 +111,7 @@ def signed_velocity(
 
     Notes
     -----
-    MODEL.md §9:
+    docs/equations.md §9:
 
     .. math::
 

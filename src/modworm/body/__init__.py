@@ -1,9 +1,9 @@
-"""The body system (MODEL.md §5): a viscoelastic rod of 24 segments in a fluid.
+"""The body system (docs/equations.md §5): a viscoelastic rod of 24 segments in a fluid.
 
 After McMillen & Holmes (2006), with the conventions of the reference implementation.
 State ``y`` (52): ``(x1, y1, φ_1..φ_24, ẋ1, ẏ1, φ̇_1..φ̇_24)`` in body units (segment
 length 1, body length 20.4), rad and s. Input: muscle forces (48), dorsal 24 then
-ventral 24, held constant over each coupling interval (MODEL.md §6).
+ventral 24, held constant over each coupling interval (docs/equations.md §6).
 
 Parameters: :class:`RodGeometry`, :class:`RodMaterial`, :class:`Fluid` (presets
 :meth:`Fluid.agar`, :meth:`Fluid.water`), combined in :class:`Body`; fluids whose

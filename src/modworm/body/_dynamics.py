@@ -1,9 +1,9 @@
-"""Right-hand side of the body: a viscoelastic rod in a fluid (MODEL.md §5).
+"""Right-hand side of the body: a viscoelastic rod in a fluid (docs/equations.md §5).
 
 State ``y`` (52): ``(x1, y1, φ_1..φ_24, ẋ1, ẏ1, φ̇_1..φ̇_24)``; ``(x1, y1)`` is the
 position of the first segment. Input: muscle forces ``F`` (48), dorsal ``F_D`` (24)
 then ventral ``F_V`` (24), as ``muscle_force`` in the reference files. The equations
-are those of MODEL.md §5 with the reference implementation's conventions:
+are those of docs/equations.md §5 with the reference implementation's conventions:
 
 * kinematic chain ``x_j = x_{j-1} + (h_j/2)(cos φ_{j-1} + cos φ_j)`` (``h_j``, not the
   mean of ``h_{j-1}`` and ``h_j``), and its time derivatives;
@@ -74,7 +74,7 @@ def preferred_curvature(ops: RodOperators, forces: Float[Array, " 48"]) -> Float
                       {8 v_i w_i^2 - (f_{R,i} + f_{L,i}) h_i^2} + κ^0_i
 
     with ``f_R = F_D[0:23]`` (dorsal), ``f_L = F_V[0:23]`` (ventral), ``w = a``,
-    ``v = a² E π/8`` (MODEL.md §5).
+    ``v = a² E π/8`` (docs/equations.md §5).
     """
     f_r = forces[:N_JOINTS]
     f_l = forces[N_SEGMENTS : N_SEGMENTS + N_JOINTS]
@@ -88,7 +88,7 @@ def segment_velocities(ops: RodOperators, c, s, xd1, yd1, phid):
     .. math:: ẋ_j = ẋ_1 - \\sum_{k=2}^{j} \frac{h_k}{2}(\\sin φ_{k-1} φ̇_{k-1} + \\sin φ_k φ̇_k)
 
     (likewise ``ẏ_j`` with ``+cos``), the time derivative of the chain
-    ``x_j = x_{j-1} + (h_j/2)(cos φ_{j-1} + cos φ_j)`` of MODEL.md §5.
+    ``x_j = x_{j-1} + (h_j/2)(cos φ_{j-1} + cos φ_j)`` of docs/equations.md §5.
     """
     # two mat-vecs (a (24, 2) product costs XLA:CPU several times more)
     return xd1 - ops.chain @ (s * phid), yd1 + ops.chain @ (c * phid)
@@ -197,7 +197,8 @@ def rhs_from_operators(
 ) -> Float[Array, " 52"]:
     """:func:`rhs` with precomputed :class:`RodOperators` (the form integrators use).
 
-    MODEL.md's angular equation ``𝒜 φ̈ = (-G_c A⁺ H_s + G_s A⁺ H_c) φ̇² + ΔM
+    The angular equation of docs/equations.md §5 ("Elimination system")
+    ``𝒜 φ̈ = (-G_c A⁺ H_s + G_s A⁺ H_c) φ̇² + ΔM
     + G_c A⁺ ΔW_y - G_s A⁺ ΔW_x`` is solved in O(n) through its joint unknowns ``μ``
     (module docstring): with ``ĥ_c = (h/2) cos φ``, ``ĥ_s = (h/2) sin φ``, ``u = φ̇²``,
     ``q = (h/m) W`` and ``(Bᵀv)_i = v_i + v_{i+1}``, ``(Dq)_i = q_i − q_{i+1}``
@@ -262,7 +263,8 @@ def rhs_dense_from_operators(
     With ``ĥ_c = (h/2) cos φ``, ``ĥ_s = (h/2) sin φ``, ``u = φ̇²`` and ``q = (h/m) W``,
     the right-hand side of the angular equation is
     ``ĥ_s ∘ P(ĥ_c u) - ĥ_c ∘ P(ĥ_s u) + ΔM + ĥ_c ∘ Q q_y - ĥ_s ∘ Q q_x``, equal to
-    MODEL.md's ``(-G_c A⁺ H_s + G_s A⁺ H_c) φ̇² + ΔM + G_c A⁺ ΔW_y - G_s A⁺ ΔW_x``
+    the right-hand side ``(-G_c A⁺ H_s + G_s A⁺ H_c) φ̇² + ΔM + G_c A⁺ ΔW_y - G_s A⁺ ΔW_x``
+    of docs/equations.md §5
     (see :mod:`._operators`). The SPD system is solved by Cholesky.
     """
     n = N_SEGMENTS
@@ -287,7 +289,7 @@ def rhs_dense_from_operators(
 
 
 def rhs(body: Body, y: Float[Array, " 52"], forces: Float[Array, " 48"]) -> Float[Array, " 52"]:
-    """Time derivative of the body state, ``dy/dt = f(y, F)`` (MODEL.md §5).
+    """Time derivative of the body state, ``dy/dt = f(y, F)`` (docs/equations.md §5).
 
     Parameters
     ----------
@@ -312,7 +314,7 @@ def rhs(body: Body, y: Float[Array, " 52"], forces: Float[Array, " 48"]) -> Floa
             + G_c A^+ ΔW_y - G_s A^+ ΔW_x,\\qquad
         \\ddot x_1 = \\frac{Σ h W_x - Σ m \\ddot C_x}{Σ m}
 
-    with the symbols of MODEL.md §5 (fields of :class:`RodGeometry`,
+    with the symbols of docs/equations.md §5 (fields of :class:`RodGeometry`,
     :class:`RodMaterial`, :class:`Fluid`). Pure JAX: jit-, vmap- and grad-able.
     Inside a loop prefer an integrator, which forms the constant operators once.
     """

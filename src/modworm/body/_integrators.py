@@ -1,7 +1,7 @@
-"""Fixed-step integrators for one coupling interval of the body (MODEL.md §5, §6).
+"""Fixed-step integrators for one coupling interval of the body (docs/equations.md §5, §6).
 
 In the closed loop the muscle forces are held constant over each grid interval
-``[t_k, t_k + dt]`` (MODEL.md §6), so on each interval the body is an autonomous ODE
+``[t_k, t_k + dt]`` (docs/equations.md §6), so on each interval the body is an autonomous ODE
 and an integrator only has to advance ``y`` by ``dt`` with fixed ``F``.
 
 Why explicit, and why this method (measurements in ``docs/body.md``): the rod has no

@@ -1,6 +1,6 @@
-"""Constant operators of the rod equations (MODEL.md §5, elimination system).
+"""Constant operators of the rod equations (docs/equations.md §5, elimination system).
 
-The angular equation of MODEL.md §5,
+The angular equation of docs/equations.md §5,
 
 .. math::
 
@@ -126,7 +126,7 @@ def rod_operators(body: Body) -> RodOperators:
     -----
     ``A⁺`` is the inverse of the 23 × 23 tridiagonal matrix ``T`` with
     ``T_ii = -(1/m_i + 1/m_{i+1})`` and ``T_{i,i+1} = T_{i+1,i} = 1/m_{i+1}``, padded
-    with a zero last row and column (MODEL.md §5). It is constant (masses do not
+    with a zero last row and column (docs/equations.md §5). It is constant (masses do not
     change), so it is formed once here.
     """
     ensure_x64()

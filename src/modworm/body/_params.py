@@ -1,4 +1,4 @@
-"""Parameters of the body: rod geometry, rod material, surrounding fluid (MODEL.md §5).
+"""Parameters of the body: rod geometry, rod material, surrounding fluid (docs/equations.md §5).
 
 The body is the discrete viscoelastic rod of McMillen & Holmes (2006) in the
 dimensionless body units of the reference implementation (segment length 1, one body
@@ -101,7 +101,7 @@ def _check(
 
 
 class RodGeometry(eqx.Module):
-    """Segment lengths and cross-section radii of the rod (MODEL.md §5).
+    """Segment lengths and cross-section radii of the rod (docs/equations.md §5).
 
     Parameters
     ----------
@@ -162,7 +162,7 @@ class RodGeometry(eqx.Module):
 
 
 class RodMaterial(eqx.Module):
-    """Material of the rod (MODEL.md §5), in the reference's model units.
+    """Material of the rod (docs/equations.md §5), in the reference's model units.
 
     Parameters
     ----------
@@ -286,7 +286,7 @@ _FLUID_FIELDS = ("density", "viscosity", "drag_coefficient_normal_dimless")
 
 
 class Fluid(eqx.Module):
-    """The surrounding medium: resistive drag on each segment (MODEL.md §5).
+    """The surrounding medium: resistive drag on each segment (docs/equations.md §5).
 
     Parameters
     ----------
@@ -357,7 +357,7 @@ class Fluid(eqx.Module):
 
 class Body(eqx.Module):
     """The body system: a rod of :class:`RodGeometry` and :class:`RodMaterial` in a
-    :class:`Fluid` (MODEL.md §5, after McMillen & Holmes 2006).
+    :class:`Fluid` (docs/equations.md §5, after McMillen & Holmes 2006).
 
     State (52 values, see :func:`modworm.body.rhs`): ``(x1, y1, φ_1..φ_24, ẋ1, ẏ1,
     φ̇_1..φ̇_24)``. Input: muscle forces (48 values, dorsal 24 then ventral 24).

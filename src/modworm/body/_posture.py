@@ -1,4 +1,5 @@
-"""Initial posture and output geometry of the body (MODEL.md §5, "Initial shape", "Output").
+"""Initial posture and output geometry of the body (docs/equations.md §5, "Initial shape",
+"Output").
 
 * Initial shape: one sine period, ``x = linspace(0, 2π, 25)``, ``y = sin x``,
   ``φ = arcsin(diff(y))``, ``(x1, y1) = (x_0, y_0)``, velocities 0; an offset and an
@@ -127,7 +128,7 @@ def segment_points(
     *,
     segment_lengths_bu=None,
 ) -> tuple[Float[Array, "... 24"], Float[Array, "... 24"]]:
-    """The 24 body points (head first) in the reference convention (MODEL.md §5).
+    """The 24 body points (head first) in the reference convention (docs/equations.md §5).
 
     .. math::
 
@@ -178,7 +179,7 @@ def segment_points(
 def midline(
     x_points, y_points, *, n_points: int = MIDLINE_POINTS, sigma_samples: float = 5.0
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The smoothed display midline of the reference (MODEL.md §5), NumPy/SciPy.
+    """The smoothed display midline of the reference (docs/equations.md §5), NumPy/SciPy.
 
     Parameters
     ----------

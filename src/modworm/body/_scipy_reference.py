@@ -1,9 +1,9 @@
-"""SciPy reference solver for the body: the test oracle (MODEL.md §5, §6).
+"""SciPy reference solver for the body: the test oracle (docs/equations.md §5, §6).
 
 Integrates the same right-hand side as :func:`modworm.body.rhs` (its jitted JAX
 form) with :func:`scipy.integrate.solve_ivp`, one coupling interval at a time with
 the muscle forces held constant on each interval, exactly as the reference
-implementation's closed loop advances its body (MODEL.md §6). Slow (hundreds of
+implementation's closed loop advances its body (docs/equations.md §6). Slow (hundreds of
 right-hand-side evaluations per 10 ms step) and not differentiable: use it to check
 the fast integrators, not for production runs.
 """

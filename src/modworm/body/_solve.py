@@ -1,4 +1,4 @@
-"""Driving the body over a time grid and detecting blow-ups (MODEL.md §5, §6).
+"""Driving the body over a time grid and detecting blow-ups (docs/equations.md §5, §6).
 
 The closed loop holds the muscle forces constant over each grid interval: row ``k`` of
 a ``forces_on_grid`` array (dorsal 24 then ventral 24, as ``muscle_force`` in the
@@ -86,7 +86,7 @@ def check_forces(body: Body, forces) -> None:
 
     Forces must have 48 entries per row (dorsal 24 then ventral 24), be finite, and
     keep the muscle-to-curvature map regular:
-    ``(f_R,i + f_L,i) h_i² < 8 v_i w_i²`` at every joint (MODEL.md §5; 21 030 for a
+    ``(f_R,i + f_L,i) h_i² < 8 v_i w_i²`` at every joint (docs/equations.md §5; 21 030 for a
     unit segment — the reference muscles saturate at 6000 per side).
 
     Parameters

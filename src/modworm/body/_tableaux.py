@@ -1,4 +1,4 @@
-"""Butcher tableaux of the explicit Runge–Kutta methods used for the body (MODEL.md §5).
+"""Butcher tableaux of the explicit Runge–Kutta methods used for the body (docs/equations.md §5).
 
 Methods are data; one implementation (:mod:`._integrators`) runs any of them. An
 ``s``-stage explicit method for ``y' = f(y)`` with step ``h`` is

@@ -27,7 +27,7 @@ def add_parser(subparsers) -> None:
     simsub.required = True
     neu = simsub.add_parser(
         "neural",
-        help="the nervous system alone (MODEL.md §2)",
+        help="the nervous system alone (docs/equations.md §2)",
         epilog=EXAMPLES,
         formatter_class=FORMATTER,
     )

@@ -1,6 +1,6 @@
 """The paper's base-model connectomes: public matrices plus the authors' adjustments.
 
-The base model of Kim et al. (paper SM §II; MODEL.md §1) uses Varshney et al. 2011
+The base model of Kim et al. (paper SM §II; docs/equations.md §1) uses Varshney et al. 2011
 with the authors' adjustments after Haspel & O'Donovan (2011), and, as its "updated
 connectome", Cook et al. 2019 with their adjustments. The authors publish those
 matrices under a BSD-3 licence (``files/adjustments/LICENSE-modWorm.txt``). modworm

@@ -59,7 +59,7 @@ GENERATOR = "scripts/build_data.py (modworm.data._build)"
 GROUPS = ("sensory", "inter", "motor")
 
 #: Nodes of the Varshney data that are not among the model's 279 neurons: the one
-#: body-wall-muscle node, and VC6, which the model leaves out (MODEL.md §1).
+#: body-wall-muscle node, and VC6, which the model leaves out (docs/equations.md §1).
 NOT_MODEL_NEURONS = ("BWM", "VC6")
 N_NEURONS = 279
 

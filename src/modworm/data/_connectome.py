@@ -120,7 +120,7 @@ class Connectome:
 
     Notes
     -----
-    MODEL.md §2 turns the counts into conductances, :math:`W^g_{ij} = g_{gap}\\,
+    docs/equations.md §2 turns the counts into conductances, :math:`W^g_{ij} = g_{gap}\\,
     \\mathrm{gap}_{ij}` and :math:`W^s_{ij} = g_{syn}\\, \\mathrm{syn}_{ji}`. Arrays are
     copied to float64 and made read-only; change a connectome with :meth:`ablate`,
     :meth:`ablate_connections`, :meth:`reorder` or :func:`dataclasses.replace`.
@@ -247,7 +247,7 @@ class Connectome:
         """A copy in which the given neurons lose every gap junction and synapse.
 
         Rows and columns of ``gap`` and ``syn`` of these neurons are set to zero
-        (MODEL.md §2); the neurons stay in the connectome.
+        (docs/equations.md §2); the neurons stay in the connectome.
 
         Parameters
         ----------

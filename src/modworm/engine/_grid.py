@@ -45,7 +45,7 @@ def time_grid(duration_s: float, dt_s: float) -> np.ndarray:
 
 
 def random_initial_state(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """``V(0)``, ``s(0)`` drawn independently as ``1e-4 · N(0, 0.94²)`` (MODEL.md §2).
+    """``V(0)``, ``s(0)`` drawn independently as ``1e-4 · N(0, 0.94²)`` (docs/equations.md §2).
 
     Uses NumPy's PCG64 generator seeded with ``seed``, so runs are reproducible
     across machines.

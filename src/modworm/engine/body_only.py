@@ -1,4 +1,4 @@
-"""The body alone (open loop, MODEL.md §5, §7): :func:`simulate_body` drives the body with
+"""The body alone (open loop, docs/equations.md §5, §7): :func:`simulate_body` drives the body with
 given muscle forces; :func:`body_forces_from_neural` gives the forces of a recorded
 neural run."""
 
@@ -46,7 +46,7 @@ def simulate_body(
 
     ``forces`` (T, 48), dorsal then ventral; row k is held over ``[t_k, t_{k+1}]``.
     Used for a body driven by a recorded neural run (see :func:`body_forces_from_neural`)
-    and for the "wave force on the body directly" comparison (MODEL.md §7).
+    and for the "wave force on the body directly" comparison (docs/equations.md §7).
     """
     ensure_x64()
     F = check_rows(forces, (np.shape(forces)[0], 48), "forces")

@@ -1,4 +1,5 @@
-"""The closed loop (MODEL.md §6): :func:`simulate_model` runs a :class:`~modworm.model.WormModel`
+"""The closed loop (docs/equations.md §6): :func:`simulate_model` runs a
+:class:`~modworm.model.WormModel`
 (nervous system + muscles + body + feedback) over a time grid and returns one Dataset.
 
 A front end: the plan of the run (grid, inputs, start-up phase, chunks, blow-up labels)
@@ -66,7 +67,7 @@ def simulate_model(
     throw: bool = True,
     save_every: int = 1,
 ) -> xr.Dataset:
-    """Simulate the closed loop (MODEL.md §6) and return one Dataset.
+    """Simulate the closed loop (docs/equations.md §6) and return one Dataset.
 
     Main arguments
     --------------
@@ -84,7 +85,7 @@ def simulate_model(
     ---------------
     external_voltage_mV:
         (T, n) voltage superposed on the nervous system at each grid step (inverse
-        integration, MODEL.md §7: ``M⁺ E(t)``).
+        integration, docs/equations.md §7: ``M⁺ E(t)``).
     external_forces:
         (T, 48) forces added to the muscle forces on the body (the "wave force on the
         body directly" comparison of Fig. 2).

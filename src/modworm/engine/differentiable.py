@@ -1,6 +1,6 @@
 """A differentiable closed loop: the body trajectory as a JAX function of the model.
 
-:func:`closed_loop_rollout` runs the closed loop of MODEL.md §6 — nervous system,
+:func:`closed_loop_rollout` runs the closed loop of docs/equations.md §6 — nervous system,
 muscles, body, proprioceptive feedback — with the same compiled step as
 :func:`modworm.engine.simulate_model` (:func:`modworm.engine.loop.loop_chunk`) and the
 same two phases (a start-up of :data:`~modworm.engine.simulate.STARTUP_S` with finer

@@ -1,4 +1,4 @@
-"""Inverse integration (MODEL.md §7, Fig. 2–3): drive the worm with an external
+"""Inverse integration (docs/equations.md §7, Fig. 2–3): drive the worm with an external
 travelling force wave, through its nervous system or on its body directly."""
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ def inverse_integration(
     on: WaveTarget = "nervous_system",
     **simulate_kwargs: Any,
 ) -> xr.Dataset:
-    """Drive the worm with an external travelling force wave (MODEL.md §7, Fig. 2–3).
+    """Drive the worm with an external travelling force wave (docs/equations.md §7, Fig. 2–3).
 
     ``on="nervous_system"``: the wave forces ``E(t)`` (dorsal/ventral, 48) are turned into
     muscle inputs (inverse of the activation, :meth:`StaticMuscles.inputs_from_forces`),

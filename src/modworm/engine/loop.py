@@ -1,4 +1,5 @@
-"""The compiled step of every loop (MODEL.md §6): one chunk of grid steps as a ``lax.scan``.
+"""The compiled step of every loop (docs/equations.md §6): one chunk of grid steps as a
+``lax.scan``.
 
 At each grid time ``t_k`` of the closed loop:
 

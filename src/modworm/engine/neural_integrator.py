@@ -2,7 +2,7 @@
 
 Why this scheme (see ``docs/integrator.md`` for the measurements)
 -----------------------------------------------------------------
-The 558 equations of MODEL.md §2 are stiff only through the voltages: the gap-junction
+The 558 equations of docs/equations.md §2 are stiff only through the voltages: the gap-junction
 and synaptic conductances against a 1.5 pF capacitance give relaxation rates up to
 ~1e4 s⁻¹, while the synaptic activities ``s`` change at a few s⁻¹. Three facts are
 used:
@@ -31,7 +31,7 @@ One step of size ``h`` from ``t_n`` (``s`` known at ``t_n + h/2``):
 * **s** — exact exponential update of Eq. 4 over ``[t_n + h/2, t_{n+1} + h/2]`` with
   ``V_{n+1}`` held (midpoint rule).
 
-Neurons with non-linear channels (CHANNELS.md, :mod:`modworm.neural.channels`): their
+Neurons with non-linear channels (docs/channels.md, :mod:`modworm.neural.channels`): their
 gates are advanced like ``s`` (exact update with V held, staggered by half a step);
 their currents enter the V solve linearised (a diagonal conductance and an offset),
 their rows backward Euler instead of Crank–Nicolson (see :meth:`_channel_solve`); the
@@ -152,7 +152,7 @@ class CrankNicolsonStaggered(eqx.Module):
     def for_system(self, system, dt_s: float) -> CrankNicolsonStaggered:
         """This integrator with enough substeps for the system's channel neurons.
 
-        Without channels: ``self``. With channels (CHANNELS.md), ``substeps`` is raised
+        Without channels: ``self``. With channels (docs/channels.md), ``substeps`` is raised
         so that ``h = dt/substeps`` is at most the membranes' ``max_step_s`` (default
         0.5 ms, i.e. 20 substeps on the 10 ms grid): AWA and AVL spikes last a few ms
         and the staggered gate update is accurate to second order in ``h`` only once
@@ -212,7 +212,7 @@ class CrankNicolsonStaggered(eqx.Module):
         _, b = system.synapse.resting_terms()
         j0 = system.constant_offset_pA()
         if system.channels:
-            # channel neurons (CHANNELS.md) stand in the resting solve and in the
+            # channel neurons (docs/channels.md) stand in the resting solve and in the
             # preconditioner by their linearisation at rest (R already includes g_ch)
             g_ch, j_ch = system.channel_resting_terms()
             g_rest, b = g_rest + g_ch, b + j_ch
@@ -262,7 +262,7 @@ class CrankNicolsonStaggered(eqx.Module):
         the grid time, see :meth:`gates`) is kept for outputs and restarts. ``V_prev``
         (the voltage one step earlier, here ``V0``) only seeds the initial guess of the
         linear solve by extrapolation. ``gates0``: the channel gates at the start
-        (default: their steady state at ``V0``, CHANNELS.md); without channels the
+        (default: their steady state at ``V0``, docs/channels.md); without channels the
         gates are empty tuples.
         """
         Vth0 = self.resting_potential(ops, I0)
@@ -386,7 +386,7 @@ class CrankNicolsonStaggered(eqx.Module):
         return jax.lax.custom_linear_solve(matvec, rhs, solve, transpose_solve, has_aux=True)
 
     def _channel_solve(self, system, ops, V, guess, scale, g, j_syn, x_half, I0, I1, KVE, V_E):
-        """The V solve of a substep for a system with channel neurons (CHANNELS.md).
+        """The V solve of a substep for a system with channel neurons (docs/channels.md).
 
         The channel currents enter linearised at the predicted voltage with the gates at
         the end of the substep (the midpoint gates advanced h/2 with that voltage held),

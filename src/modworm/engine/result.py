@@ -119,7 +119,7 @@ def neural_run_dataset(plan, system, arrays, *, config: dict, status: str) -> xr
             arrays["gates"],
             dims=("time", "gate"),
             coords={"gate": system.gate_labels()},
-            attrs={"units": "1", "long_name": "channel gates (CHANNELS.md)"},
+            attrs={"units": "1", "long_name": "channel gates (docs/channels.md)"},
         )
     return ds
 

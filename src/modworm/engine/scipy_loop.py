@@ -1,6 +1,6 @@
 """A SciPy reference of the closed loop (test oracle and benchmark baseline).
 
-The same coupling as :mod:`modworm.engine.loop` (MODEL.md §6), but each grid step
+The same coupling as :mod:`modworm.engine.loop` (docs/equations.md §6), but each grid step
 integrates the nervous system with SciPy's LSODA (``V_E`` held) and the body with an
 explicit Runge–Kutta method (forces held), restarting both at every grid point — the
 way the reference implementation couples its systems. Right-hand sides are the

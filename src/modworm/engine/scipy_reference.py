@@ -2,7 +2,7 @@
 
 The right-hand side is the nervous system's own :meth:`NervousSystem.derivatives`
 (jit-compiled), its Jacobian comes from ``jax.jacfwd``; the external current is
-interpolated linearly between grid points (MODEL.md §3) and the resting potential
+interpolated linearly between grid points (docs/equations.md §3) and the resting potential
 ``Vth(t)`` follows it. Slow (seconds per simulated second): for tests and benchmarks.
 """
 

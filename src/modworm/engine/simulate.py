@@ -89,7 +89,7 @@ def simulate_neural(
     stimulus:
         ``None``, ``{neuron: pA}``, a :mod:`modworm.stimulus` protocol, or a (T, n) array.
     V0, s0:
-        Initial state; default: random ``1e-4·N(0, 0.94²)`` from ``seed`` (MODEL.md §2).
+        Initial state; default: random ``1e-4·N(0, 0.94²)`` from ``seed`` (docs/equations.md §2).
 
     Other arguments
     ---------------

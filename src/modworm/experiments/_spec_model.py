@@ -75,7 +75,7 @@ def _connection(item, key):
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class AblationSpec(Section):
     """``[model.ablate]``: neurons whose every connection is removed, and single
-    connections (MODEL.md §2, ablation)."""
+    connections (docs/equations.md §2, ablation)."""
 
     KEY: ClassVar[str] = "model.ablate"
     neurons: tuple[str, ...] = spec_field(Names(allow_empty=True), default=())
@@ -90,7 +90,7 @@ class AblationSpec(Section):
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class EnvironmentSpec(Section):
-    """``[model.environment]``: the fluid (MODEL.md §5). ``fluid`` gives the preset values
+    """``[model.environment]``: the fluid (docs/equations.md §5). ``fluid`` gives the preset values
     of the others unless they are set (model units; agar: density 2, viscosity 0.01
     ≙ 10 mPa·s, C_N 2; water: 1.4, 0.001, 2)."""
 
@@ -119,7 +119,7 @@ class BodySpec(Section):
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class FeedbackSpec(Section):
     """``[model.feedback]``: proprioception ``V_E = α M⁺ M ΔV(t − t_d)`` from ``start_s``
-    (MODEL.md §6)."""
+    (docs/equations.md §6)."""
 
     KEY: ClassVar[str] = "model.feedback"
     enabled: bool | None = spec_field(Bool())
@@ -185,7 +185,7 @@ class ModelSpec(Section):
     environment: EnvironmentSpec = spec_field(EnvironmentSpec, default=EnvironmentSpec())
     body: BodySpec = spec_field(BodySpec, default=BodySpec())
     feedback: FeedbackSpec = spec_field(FeedbackSpec, default=FeedbackSpec())
-    #: neuron models with non-linear channels (CHANNELS.md), e.g. ``["AWA", "AVL"]``:
+    #: neuron models with non-linear channels (docs/channels.md), e.g. ``["AWA", "AVL"]``:
     #: each replaces the base equations of its neurons (AWA: AWAL, AWAR; AVL: AVL)
     channels: tuple[str, ...] = spec_field(Choices(_CHANNEL_PRESETS), default=())
     #: parameters of those models by preset, channel (its keyword in AWA()/AVL()) and
@@ -285,7 +285,7 @@ class ModelSpec(Section):
                                 join(k, field),
                                 field,
                                 names[name],
-                                "name a field of this channel (CHANNELS.md's symbols, "
+                                "name a field of this channel (docs/channels.md's symbols, "
                                 "docs/channels.md)",
                             )
                 else:

@@ -173,7 +173,7 @@ class SampledSpec(_Protocol):
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class TouchSpec(_Protocol):
     """``protocol = "touch"``: a touch preset (:func:`modworm.stimulus.preset`), an
-    off-ramp pulse into the touch neurons (MODEL.md §3)."""
+    off-ramp pulse into the touch neurons (docs/equations.md §3)."""
 
     PROTOCOL: ClassVar[str] = "touch"
     preset: str | None = spec_field(

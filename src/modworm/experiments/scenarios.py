@@ -74,7 +74,7 @@ def _touch(preset: str, description: str, source: str, direction: str) -> dict:
             "description": description,
             "source": source,
             "notes": [
-                "The touch preset of the reference implementation (MODEL.md section 3): an "
+                "The touch preset of the reference implementation (docs/equations.md §3): an "
                 "off-ramp pulse that starts locomotion, which proprioceptive feedback "
                 "(delay 0.6 s from 1.18 s, the reference's) then sustains.",
                 f"Expected: {direction} locomotion (Fig. 5A, Control (Wild)).",
@@ -99,7 +99,7 @@ def _wave(direction: str, turn_bias: float, name: str, description: str, notes: 
                 "A sinusoidal force wave travelling along the body (period 2 s, the "
                 "paper's optimum; wavelength one body length), turned into voltages "
                 "V_E = M+ E that drive the nervous system, whose activity drives the body "
-                "(MODEL.md section 7). 8 s as the curvature plots of Fig. 2.",
+                "(docs/equations.md §7). 8 s as the curvature plots of Fig. 2.",
                 _NO_FEEDBACK_NOTE.replace("constant-stimulus", "wave-force"),
                 "inverse.on = \"body\" gives the 'Wave Force' comparison (forces on the "
                 "body directly, no nervous system).",
@@ -186,26 +186,26 @@ _SPECS: dict[str, dict] = {
     "gentle-posterior": _touch(
         "gentle-posterior",
         "gentle posterior touch: PLML/R 3000 pA off-ramp, forward crawling",
-        "Fig. 5A (bottom left); Section 3.6.1; MODEL.md section 3 (touch presets)",
+        "Fig. 5A (bottom left); Section 3.6.1; docs/equations.md §3 (touch presets)",
         "forward",
     ),
     "gentle-anterior": _touch(
         "gentle-anterior",
         "gentle anterior touch: ALML/R 6800 pA, AVM 3000 pA off-ramp, backward crawling",
-        "Fig. 5A (top left); Section 3.6.1; MODEL.md section 3 (touch presets)",
+        "Fig. 5A (top left); Section 3.6.1; docs/equations.md §3 (touch presets)",
         "backward",
     ),
     "harsh-posterior": _touch(
         "harsh-posterior",
         "harsh posterior touch: PVDL/R, PDEL/R 4000 pA off-ramp, forward crawling",
-        "Fig. 5A (bottom right); Section 3.6.1; MODEL.md section 3 (touch presets)",
+        "Fig. 5A (bottom right); Section 3.6.1; docs/equations.md §3 (touch presets)",
         "forward",
     ),
     "harsh-anterior": _touch(
         "harsh-anterior",
         "harsh anterior touch: FLPL/R, ADEL/R 1700 pA; BDUL/R, SDQR 4000 pA off-ramp, "
         "backward crawling",
-        "Fig. 5A (top right); Section 3.6.1; MODEL.md section 3 (touch presets)",
+        "Fig. 5A (top right); Section 3.6.1; docs/equations.md §3 (touch presets)",
         "backward",
     ),
     # --------------------------------------------------------------- constant stimuli
@@ -436,7 +436,7 @@ _SPECS: dict[str, dict] = {
         [
             "Fig. 2 shows a 180 degree turn but the paper gives no parameters of its wave: "
             "modworm biases the forward wave dorsally by half its amplitude "
-            "(w = sin theta + 0.5, MODEL.md section 7), a modworm choice."
+            "(w = sin theta + 0.5, docs/equations.md §7), a modworm choice."
         ],
     ),
     # --------------------------------------------------------------- Table S1 periodic

@@ -110,7 +110,7 @@ __all__ = [
     "TouchSpec",
 ]
 
-#: The run kinds: the closed loop (MODEL.md §6), the nervous system alone (§2) and
+#: The run kinds: the closed loop (docs/equations.md §6), the nervous system alone (§2) and
 #: inverse integration of a travelling force wave (§7, Fig. 2).
 KINDS: tuple[str, ...] = ("closed-loop", "neural", "inverse")
 
@@ -141,7 +141,7 @@ class InitialSpec(Section):
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class InverseSpec(Section):
-    """``[inverse]``: the travelling force wave of inverse integration (MODEL.md §7)."""
+    """``[inverse]``: the travelling force wave of inverse integration (docs/equations.md §7)."""
 
     KEY: ClassVar[str] = "inverse"
     direction: str | None = spec_field(Choice(("forward", "backward")))

@@ -1,4 +1,4 @@
-"""Muscles → neurons: proprioceptive feedback and inverse integration (MODEL.md §6–7).
+"""Muscles → neurons: proprioceptive feedback and inverse integration (docs/equations.md §6–7).
 
 * :class:`ProprioceptiveFeedback`: ``V_E(t) = α M⁺ M ΔV(t - t_d)`` from ``t_init`` on
   (Eqs. 25, 27, 33), with whole-step timing and a :class:`DelayBuffer` for the scan.

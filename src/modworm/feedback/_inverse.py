@@ -1,4 +1,4 @@
-"""Inputs of inverse integration (MODEL.md §7, paper SM §IX, Eqs. 22–25).
+"""Inputs of inverse integration (docs/equations.md §7, paper SM §IX, Eqs. 22–25).
 
 An external force profile on the body, dorsal ``E_D`` and ventral ``E_V`` (24 each,
 head → tail), is split evenly left/right into the 96-muscle layout (Eqs. 22–23) and

@@ -1,4 +1,4 @@
-"""Delayed proprioceptive feedback (module vii): MODEL.md §6, paper Eqs. 25, 27, 33."""
+"""Delayed proprioceptive feedback (module vii): docs/equations.md §6, paper Eqs. 25, 27, 33."""
 
 from __future__ import annotations
 
@@ -163,7 +163,7 @@ class ProprioceptiveFeedback(eqx.Module):
         V_E(t_k) = \alpha\, M^+ M\, \Delta V(t_k - t_d) \quad (t_k \ge t_{init}),
         \qquad V^{sp} = V + V_E
 
-    (MODEL.md §6; paper Eq. 33 with Eq. 25 applied to the muscle input ``M ΔV``;
+    (docs/equations.md §6; paper Eq. 33 with Eq. 25 applied to the muscle input ``M ΔV``;
     Eq. 27 superposes it on every current and on the synaptic activity). ``M⁺`` is the
     Moore–Penrose pseudo-inverse (:meth:`MuscleMap.pinv`), so ``M⁺ M`` projects ΔV onto
     the part of the neural state that the muscles see. Times become whole grid steps

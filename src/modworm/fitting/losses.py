@@ -16,7 +16,7 @@ give the GA's fitness, so both methods optimise the same number.
 * :func:`eigenworm_loss` — Eq. 34: mean |e_k − ê_k| against target coefficients.
 * :func:`signed_speed` — the centre of mass's velocity (central differences) projected
   on the head direction (tail → head unit vector), mean over the window, body lengths/s;
-  + forward, − backward (MODEL.md §9).
+  + forward, − backward (docs/equations.md §9).
 * :func:`speed_loss` — ``(v − v_target)²`` (``target=None``: ``−v``, i.e. maximise
   forward speed).
 * :func:`direction_loss` — ``−mean cos`` of the angle between the centre of mass's
@@ -48,7 +48,7 @@ __all__ = [
 #: Names of the losses of :func:`make_loss`.
 LOSSES = ("eigenworm", "speed", "direction")
 
-#: Body length in body units (20 segments of 1 + 4 of 0.1; MODEL.md §5).
+#: Body length in body units (20 segments of 1 + 4 of 0.1; docs/equations.md §5).
 _BODY_LENGTH_BU = 20.4
 
 

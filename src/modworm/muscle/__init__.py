@@ -1,4 +1,4 @@
-"""Muscles (modules iv–v, MODEL.md §4): the neuron-to-muscle map and muscle activation.
+"""Muscles (modules iv–v, docs/equations.md §4): the neuron-to-muscle map and muscle activation.
 
 * :class:`MuscleMap`: the 96 × n map ``M`` (``from_npz``, ``public``, ``reorder``, ``pinv``).
 * :func:`load_muscle_map`: a map by name (``reference``, the default; ``cook2019``;

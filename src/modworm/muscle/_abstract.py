@@ -1,4 +1,4 @@
-"""Interface of the muscle modules (MODEL.md §4, modules iv–v)."""
+"""Interface of the muscle modules (docs/equations.md §4, modules iv–v)."""
 
 from __future__ import annotations
 

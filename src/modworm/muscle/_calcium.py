@@ -107,7 +107,7 @@ class CalciumMuscles(AbstractMuscles):
       the input is rectified before the linear ODE, this equals summing per-muscle
       states.
     * *What u is*: the rectified left + right sum of ``M ΔV``, exactly as in the static
-      module (MODEL.md §4), scaled by :math:`g_{in}` (the paper gives u no unit).
+      module (docs/equations.md §4), scaled by :math:`g_{in}` (the paper gives u no unit).
     * *Units of c1..c6*: taken as 1/s and 1/s². β then has a slow pole at -0.34 /s (a
       3 s time constant) and η is an underdamped oscillator (ω = 5.5 rad/s, ζ = 0.91), so
       η undershoots below 0 after the input falls; Eq. 19 squares η, so the undershoot

@@ -1,4 +1,5 @@
-"""Muscle layout: the 96 body-wall muscles and the 48 forces the body receives (MODEL.md §4).
+"""Muscle layout: the 96 body-wall muscles and the 48 forces the body receives
+(docs/equations.md §4).
 
 Rows of the neuron-to-muscle map follow :data:`modworm.anatomy.MUSCLE_NAMES`
 (segment-major ``MDL01, MDR01, MVL01, MVR01, MDL02, …``). The body takes 48 forces:
@@ -55,7 +56,7 @@ def side_inputs(u: Float[Array, "... 96"]) -> Float[Array, "... 48"]:
     .. math:: c_{D,k} = \max(u_{DL,k}, 0) + \max(u_{DR,k}, 0), \quad
               c_{V,k} = \max(u_{VL,k}, 0) + \max(u_{VR,k}, 0)
 
-    (MODEL.md §4). ``u`` is the muscle input ``M ΔV`` in the row order of
+    (docs/equations.md §4). ``u`` is the muscle input ``M ΔV`` in the row order of
     :data:`~modworm.anatomy.MUSCLE_NAMES`; leading axes broadcast.
     """
     p = jnp.maximum(u, 0.0)

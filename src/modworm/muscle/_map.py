@@ -1,4 +1,4 @@
-"""The neuron-to-muscle map ``M`` (MODEL.md §4): 96 body-wall muscles × n neurons."""
+"""The neuron-to-muscle map ``M`` (docs/equations.md §4): 96 body-wall muscles × n neurons."""
 
 from __future__ import annotations
 
@@ -114,7 +114,7 @@ def pinv_weights(weights: np.ndarray, rcond: float | None = None) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class MuscleMap:
-    """Neuron-to-muscle map ``M`` (MODEL.md §4): ``u = M ΔV`` gives the 96 muscle inputs.
+    """Neuron-to-muscle map ``M`` (docs/equations.md §4): ``u = M ΔV`` gives the 96 muscle inputs.
 
     Immutable: ``weights`` is a read-only copy. Rows are matched to
     :data:`~modworm.anatomy.MUSCLE_NAMES` by name (``MDL1`` ≡ ``MDL01``) and put in that
@@ -289,7 +289,7 @@ class MuscleMap:
         -------
         ndarray, shape (n, 96)
             Satisfies ``M M⁺ M = M``; ``M⁺ M`` is the orthogonal projection onto the
-            row space of ``M`` (MODEL.md §6).
+            row space of ``M`` (docs/equations.md §6).
         """
         return pinv_weights(self.weights, rcond)
 

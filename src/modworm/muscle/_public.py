@@ -99,7 +99,7 @@ def public_map(
     inhibitory_scale: float | None = None,
     motor_only: bool = True,
 ) -> MuscleMap:
-    r"""A neuron-to-muscle map from published connectivity (MODEL.md §4).
+    r"""A neuron-to-muscle map from published connectivity (docs/equations.md §4).
 
     .. math:: M_{mj} = \sigma_j \, s_j \, N_{mj}, \qquad
               \sigma_j = -1 \text{ if neuron } j \text{ is GABAergic, else } +1
@@ -122,7 +122,7 @@ def public_map(
         Factor for GABAergic columns (default: ``scale``).
     motor_only : bool
         Keep only neurons of group ``"motor"`` of :func:`modworm.data.catalogue`
-        (default, as MODEL.md §4 says). ``False`` keeps every contact, e.g. Cook's
+        (default, as docs/equations.md §4 says). ``False`` keeps every contact, e.g. Cook's
         SAB, SIA, SIB, IL1 and URA contacts (a third of its total weight).
 
     Returns

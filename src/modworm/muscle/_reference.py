@@ -1,6 +1,6 @@
-"""The reference neuron-to-muscle map, rebuilt from public tables (MODEL.md §4).
+"""The reference neuron-to-muscle map, rebuilt from public tables (docs/equations.md §4).
 
-The reference closed-loop runs use a 96 × 279 map ``M`` (MODEL.md §4) whose entries
+The reference closed-loop runs use a 96 × 279 map ``M`` (docs/equations.md §4) whose entries
 follow from two public tables that cect ships, plus a short list of residual edits:
 
 * ``support``: sheet ``NeuronsToMuscle`` of ``data/CElegansNeuronTables.xls``

@@ -1,4 +1,4 @@
-"""Static muscle activation of the reference model (MODEL.md §4)."""
+"""Static muscle activation of the reference model (docs/equations.md §4)."""
 
 from __future__ import annotations
 
@@ -32,13 +32,13 @@ class StaticMuscles(AbstractMuscles):
         Neuron-to-muscle weights ``M`` (dimensionless), columns in the order of the ΔV
         the module will receive.
     gain_per_mV : float
-        Activation gain (1/mV), default 15 (MODEL.md §4).
+        Activation gain (1/mV), default 15 (docs/equations.md §4).
     force_scale : float
         Force of a fully activated side of a segment (body force units), default 6000.
 
     Notes
     -----
-    At every coupling step (MODEL.md §4, cf. paper Eq. 19 with :math:`a_0 = 0`):
+    At every coupling step (docs/equations.md §4, cf. paper Eq. 19 with :math:`a_0 = 0`):
 
     .. math::
         u = M \Delta V, \quad

@@ -1,4 +1,4 @@
-"""The nervous system (modules i–iii of the base model, MODEL.md §2).
+"""The nervous system (modules i–iii of the base model, docs/equations.md §2).
 
 * :class:`LeakCurrent` — leak (Eq. 1)
 * :class:`GapJunctions` — electrical coupling (Eq. 2)

@@ -1,4 +1,4 @@
-"""Interfaces of the nervous-system modules (MODEL.md §2).
+"""Interfaces of the nervous-system modules (docs/equations.md §2).
 
 Every current of the base model is *linear in the membrane voltage given the synaptic
 state* ``s``::
@@ -111,4 +111,4 @@ class AbstractSynapse(eqx.Module):
 
     @abc.abstractmethod
     def resting_terms(self) -> tuple[Float[Array, " n"], Float[Array, " n"]]:
-        """``(d, b)`` of the resting-potential solve (MODEL.md §2, Vth)."""
+        """``(d, b)`` of the resting-potential solve (docs/equations.md §2, Vth)."""

@@ -1,4 +1,4 @@
-"""Gap junctions (module ii): MODEL.md §2, Eq. 2."""
+"""Gap junctions (module ii): docs/equations.md §2, Eq. 2."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ class GapJunctions(AbstractLinearCurrent):
     .. math:: I^{gap}_i = \sum_j W^g_{ij} (V_i - V_j) = (L V)_i,
               \quad L = \mathrm{diag}(\textstyle\sum_j W^g_{ij}) - W^g
 
-    (MODEL.md §2, Eq. 2) with ``weights_nS[i, j]`` = :math:`W^g_{ij} = g_{gap}\,
+    (docs/equations.md §2, Eq. 2) with ``weights_nS[i, j]`` = :math:`W^g_{ij} = g_{gap}\,
     \mathrm{gap}[i, j]` (symmetric; self-junctions contribute nothing). The current is
     antisymmetric between partners and conserves charge: :math:`\sum_i I^{gap}_i = 0`.
     """

@@ -1,4 +1,4 @@
-"""Leak current (module i): MODEL.md §2, Eq. 1, term ``G_c (V_i - E_c)``."""
+"""Leak current (module i): docs/equations.md §2, Eq. 1, term ``G_c (V_i - E_c)``."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ class LeakCurrent(AbstractLinearCurrent):
     -----
     .. math:: I^{leak}_i = G_{c,i} (V_i - E_{c,i})
 
-    (MODEL.md §2, Eq. 1), with ``conductance_nS`` = :math:`G_c` (base 0.01 nS) and
+    (docs/equations.md §2, Eq. 1), with ``conductance_nS`` = :math:`G_c` (base 0.01 nS) and
     ``reversal_mV`` = :math:`E_c` (base -35 mV), one value per neuron.
     """
 

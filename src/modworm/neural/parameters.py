@@ -1,4 +1,4 @@
-"""Parameters of the base nervous-system model (MODEL.md §2, table of parameters).
+"""Parameters of the base nervous-system model (docs/equations.md §2, table of parameters).
 
 All values carry their unit in the field name: time s, voltage mV, current pA,
 conductance nS, capacitance nF.
@@ -17,7 +17,7 @@ __all__ = ["NeuralParameters", "BASE_PARAMETERS"]
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class NeuralParameters:
-    """Scalar parameters of the base model, the same for every neuron (MODEL.md §2).
+    """Scalar parameters of the base model, the same for every neuron (docs/equations.md §2).
 
     Per-neuron or per-connection variation is done on the assembled
     :class:`~modworm.neural.NervousSystem` (its modules hold arrays).
@@ -84,7 +84,7 @@ class NeuralParameters:
 
     @property
     def resting_activity(self) -> float:
-        """s_eq = a_r / (a_r + 2 a_d), rounded as the reference does (MODEL.md §2)."""
+        """s_eq = a_r / (a_r + 2 a_d), rounded as the reference does (docs/equations.md §2)."""
         s = self.rise_rate_per_s / (self.rise_rate_per_s + 2.0 * self.decay_rate_per_s)
         return (
             s
@@ -93,5 +93,5 @@ class NeuralParameters:
         )
 
 
-#: The base model of Kim et al. (MODEL.md §2).
+#: The base model of Kim et al. (docs/equations.md §2).
 BASE_PARAMETERS = NeuralParameters()

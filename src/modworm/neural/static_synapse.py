@@ -1,4 +1,4 @@
-"""Static nonlinear synapses (paper SM §XIV, MODEL.md §8.1): ``s = σ(ΔV)`` replaces Eq. 4.
+"""Static nonlinear synapses (paper SM §XIV, docs/equations.md §8.1): ``s = σ(ΔV)`` replaces Eq. 4.
 
 The synaptic current keeps Eq. 3, ``I_i = Σ_j Ws_ij s_j (V_i - E_ij)``, but the activity
 of presynaptic neuron j has no dynamics of its own: it is the static sigmoid of its
@@ -26,7 +26,7 @@ same equations.
 Sign of β and resting activity
 ------------------------------
 SM §XIV writes β = -0.125 "identical to the value used in Eqn. 5", but Eq. 5 uses
-+0.125 (MODEL.md §2): the text contradicts itself. With β < 0 a depolarised neuron
++0.125 (docs/equations.md §2): the text contradicts itself. With β < 0 a depolarised neuron
 *releases less* transmitter. Checked against behaviour (closed loop, 8 s, posterior /
 anterior touch; docs/variations.md): Table 1 reports (FWD, FWD) and slower locomotion;
 β = -0.125 gives (FWD, FWD) with either resting activity, β = +0.125 only with the

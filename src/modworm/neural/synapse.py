@@ -1,4 +1,4 @@
-"""Graded chemical synapses (module iii): MODEL.md §2, Eqs. 3–5."""
+"""Graded chemical synapses (module iii): docs/equations.md §2, Eqs. 3–5."""
 
 from __future__ import annotations
 
@@ -63,7 +63,7 @@ class GradedSynapses(AbstractSynapse):
 
     The resting terms reproduce the reference implementation: the diagonal
     :math:`d_i = s_{eq}\sum_{j \ne i} W^s_{ij}` excludes self-synapses while
-    :math:`b_i = s_{eq} \sum_j W^s_{ij} E_{ij}` includes them (MODEL.md §2).
+    :math:`b_i = s_{eq} \sum_j W^s_{ij} E_{ij}` includes them (docs/equations.md §2).
     """
 
     weights_nS: Float[Array, "n n"]

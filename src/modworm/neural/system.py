@@ -1,4 +1,4 @@
-"""The nervous system: leak, gap junctions and graded synapses composed (MODEL.md §2)."""
+"""The nervous system: leak, gap junctions and graded synapses composed (docs/equations.md §2)."""
 
 from __future__ import annotations
 
@@ -57,7 +57,7 @@ class ChannelGroup(eqx.Module):
 
 
 class NervousSystem(eqx.Module):
-    r"""A nervous system assembled from modules (MODEL.md §2, Eq. 1).
+    r"""A nervous system assembled from modules (docs/equations.md §2, Eq. 1).
 
     .. math::
         C \dot V_i = -\Big[\sum_{m} I^{m}_i(V) + I^{syn}_i(V, s)\Big] + I^{ext}_i(t)
@@ -264,7 +264,7 @@ class NervousSystem(eqx.Module):
     def ablate(self, neurons: Iterable[str]) -> NervousSystem:
         """Remove every gap junction and synapse of these neurons, in and out.
 
-        The neurons' own equations stay (MODEL.md §2, ablation); the resting potentials
+        The neurons' own equations stay (docs/equations.md §2, ablation); the resting potentials
         change accordingly (they are recomputed from the new connectivity).
         """
         names = [str(x) for x in neurons]
@@ -321,7 +321,8 @@ class NervousSystem(eqx.Module):
         return sum((c.offset_pA() for c in self.currents), jnp.zeros(self.n))
 
     def resting_matrix_nS(self) -> Float[Array, "n n"]:
-        """The matrix ``G_c I + L + diag(d)`` of the resting-potential solve (MODEL.md §2)."""
+        """The matrix ``G_c I + L + diag(d)`` of the resting-potential solve
+        (docs/equations.md §2)."""
         d, _ = self.synapse.resting_terms()
         if self.channels:
             d = d + self.channel_resting_terms()[0]
@@ -332,7 +333,7 @@ class NervousSystem(eqx.Module):
     ) -> Float[Array, "... n"]:
         """``Vth`` for a given input current: the network at rest with ``s = s_eq``.
 
-        Solves ``(G_c I + L + diag(d)) Vth = G_c E_c 1 + b + I_ext`` (MODEL.md §2);
+        Solves ``(G_c I + L + diag(d)) Vth = G_c E_c 1 + b + I_ext`` (docs/equations.md §2);
         broadcasting over leading axes of ``I_ext_pA`` (e.g. a time axis).
         """
         _, b = self.synapse.resting_terms()
@@ -360,7 +361,7 @@ class NervousSystem(eqx.Module):
         """``(dV/dt, ds/dt)`` of Eqs. 1–4 (mV/s, 1/s).
 
         ``V_E_mV`` is a superposed voltage (proprioceptive feedback, inverse integration):
-        every current and the synaptic activity see ``V + V_E`` (MODEL.md §6, Eqs. 28–31).
+        every current and the synaptic activity see ``V + V_E`` (docs/equations.md §6, Eqs. 28–31).
         ``gates``: the channel state, for a system with channels (their derivatives are
         :meth:`channel_derivatives`).
         """

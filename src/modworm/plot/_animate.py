@@ -36,7 +36,7 @@ __all__ = ["animate", "frame_count"]
 
 logger = logging.getLogger(__name__)
 
-#: Body diameter in body units (twice the segment radius a = 0.325, MODEL.md §5).
+#: Body diameter in body units (twice the segment radius a = 0.325, docs/equations.md §5).
 BODY_DIAMETER_UNITS = 0.65
 #: Currents below this magnitude (pA) count as "stimulus off" in the caption.
 _STIM_OFF_PA = 0.5

@@ -73,7 +73,7 @@ def kymograph(
         Standard deviation (s) of a Gaussian smoothing in time applied before
         plotting; 0 shows the raw angles. The undamped rod (δ = 0) carries a
         10–13 Hz elastic jitter that hides the travelling wave; the default 0.05 s
-        (the σ = 5 samples of the midline, MODEL.md §5) removes it.
+        (the σ = 5 samples of the midline, docs/equations.md §5) removes it.
     clip_rad:
         Colour limit (rad); ``None`` takes the 99th percentile of |curvature| after
         the first ``transient_s`` seconds.

@@ -1,4 +1,4 @@
-"""External stimulation: currents into named neurons (MODEL.md §3).
+"""External stimulation: currents into named neurons (docs/equations.md §3).
 
 Every protocol is an immutable equinox module with the stimulated ``neurons`` and
 parameters in pA and s; ``current_pA(t_s)`` gives the current of those neurons

@@ -48,14 +48,14 @@ def neuron_columns(stimulus: AbstractStimulus, neuron_names: Sequence[str]) -> t
 def stimulus_on_grid(
     stimulus: AbstractStimulus | None, neuron_names: Sequence[str], t_grid_s: ArrayLike
 ) -> Array:
-    r"""External current of every neuron on a time grid, :math:`I^{ext}` of MODEL.md §2.
+    r"""External current of every neuron on a time grid, :math:`I^{ext}` of docs/equations.md §2.
 
     Parameters
     ----------
     stimulus:
         A protocol (or a sum of protocols); ``None`` gives zeros.
     neuron_names:
-        The model's neuron order (n names, e.g. the 279 of MODEL.md §1).
+        The model's neuron order (n names, e.g. the 279 of docs/equations.md §1).
     t_grid_s:
         Grid times (s), 1-D, length T.
 

@@ -1,7 +1,7 @@
 """Neuron-name normalisation used to place stimulus currents in a neuron order.
 
 Two spellings of numbered classes are in use: two-digit (``VB01``, the reference
-order of MODEL.md §1) and one-digit (``VB1``, cect). Names are matched by equality
+order of docs/equations.md §1) and one-digit (``VB1``, cect). Names are matched by equality
 after writing the class number with two digits, using :mod:`modworm.anatomy`.
 """
 

@@ -30,7 +30,7 @@ class OffRampPulse(AbstractStimulus):
 
     Notes
     -----
-    A :class:`SmoothStep` from :math:`A` to 0 (MODEL.md §3):
+    A :class:`SmoothStep` from :math:`A` to 0 (docs/equations.md §3):
 
     .. math::
 

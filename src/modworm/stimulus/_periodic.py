@@ -31,7 +31,7 @@ class Periodic(AbstractStimulus):
 
     Notes
     -----
-    The periodic protocol of the paper (MODEL.md §3, ``1 + a sin(2πt/p)``).
+    The periodic protocol of the paper (docs/equations.md §3, ``1 + a sin(2πt/p)``).
     """
 
     neurons: tuple[str, ...] = eqx.field(static=True, converter=to_names)

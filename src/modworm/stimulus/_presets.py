@@ -1,4 +1,4 @@
-"""The four touch presets of the reference implementation (MODEL.md §3)."""
+"""The four touch presets of the reference implementation (docs/equations.md §3)."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ PRESETS: tuple[str, ...] = (
 )
 
 # Off-ramp parameters A (1/2 - tanh((t - t_off)/r)/2) of the presets.
-# Neurons and initial amplitudes are MODEL.md §3's table. t_off and r were fitted
+# Neurons and initial amplitudes are docs/equations.md §3's table. t_off and r were fitted
 # once by scripts/fit_touch_presets.py to the reference file stimuli.npz (a linear
 # fit of log(A/I - 1) = 2 (t - t_off)/r over the ramp, then rounded to 10 ms); with
 # these values every preset matches the file to ~2e-16 of its peak (the file

@@ -52,7 +52,7 @@ class Pulse(AbstractStimulus):
                \;\wedge\; \lfloor (t - t_0)/P \rfloor < n \,]
 
     Each pulse is on over the half-open interval :math:`[t_0 + mP, t_0 + mP + D)`.
-    Examples from the paper (MODEL.md §3): ALM+AVM for 2 s at t = 6 s is
+    Examples from the paper (docs/equations.md §3): ALM+AVM for 2 s at t = 6 s is
     ``Pulse(("ALML", "ALMR", "AVM"), A, start_s=6.0, duration_s=2.0)``; RIV 2.7 nA for
     3 s every 6 s is ``Pulse(("RIVL", "RIVR"), 2700.0, 0.0, 3.0, period_s=6.0)``.
     On the run's grid the current is interpolated linearly like any other input.

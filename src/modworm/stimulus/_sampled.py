@@ -45,7 +45,7 @@ class Sampled(AbstractStimulus):
 
         I(t) = (1 - w) I_n + w I_{n+1}, \qquad w = (t - t_0)/\Delta t - n,
 
-    as MODEL.md §3 prescribes for inputs between grid times. Before the first and
+    as docs/equations.md §3 prescribes for inputs between grid times. Before the first and
     after the last sample the end values are held.
     """
 

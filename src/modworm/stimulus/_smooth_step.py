@@ -31,7 +31,7 @@ class SmoothStep(AbstractStimulus):
 
     Notes
     -----
-    MODEL.md §3 (Table S1 of the paper):
+    docs/equations.md §3 (Table S1 of the paper):
 
     .. math::
 

@@ -1,4 +1,4 @@
-"""Model variations (paper §3.8, Fig. 7, Table 1; MODEL.md §8).
+"""Model variations (paper §3.8, Fig. 7, Table 1; docs/equations.md §8).
 
 Each variation is a named function ``WormModel → WormModel`` with its source, kept in a
 registry (:func:`variations`, ``modworm variations list``):

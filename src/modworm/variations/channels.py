@@ -1,6 +1,6 @@
 """Neurons with non-linear channels (paper §3.8.1 variation (1), Fig. 7, Table 1;
-MODEL.md §8.4): AWA (Liu et al. 2018) and AVL (Jiang et al. 2022) as Hodgkin–Huxley
-membranes from :mod:`modworm.neural.channels` (CHANNELS.md), attached with
+docs/equations.md §8.4): AWA (Liu et al. 2018) and AVL (Jiang et al. 2022) as Hodgkin–Huxley
+membranes from :mod:`modworm.neural.channels` (docs/channels.md), attached with
 :meth:`~modworm.neural.NervousSystem.with_channels`."""
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ NONLINEAR_CHANNELS = register(
         name="channels",
         title="Non-linear channels (AWA, AVL)",
         source="paper §3.8.1 variation (1), Fig. 7, Table 1, SM Fig. S13C; models: Liu et al. "
-        "2018 (AWA), Jiang et al. 2022 (AVL), CHANNELS.md",
+        "2018 (AWA), Jiang et al. 2022 (AVL), docs/channels.md",
         description="AWAL, AWAR and AVL get their voltage-gated channels (modworm.neural."
         "channels.AWA, AVL); the integrator's substeps rise to resolve their spikes",
         system=with_awa_avl,

@@ -1,5 +1,5 @@
 """LGC-55, the tyramine-gated chloride channel (paper §3.8.1 variation (3), Fig. 7, Table 1;
-MODEL.md §8.3).
+docs/equations.md §8.3).
 
 Synapses from the tyraminergic neurons (RIM) onto neurons that express LGC-55 become
 inhibitory: their reversal potential is E_inh = -48 mV, per connection (``E[post,

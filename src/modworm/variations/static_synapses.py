@@ -1,4 +1,4 @@
-"""Static nonlinear synapses (paper §3.8.3, SM §XIV, Table 1 row 1; MODEL.md §8.1):
+"""Static nonlinear synapses (paper §3.8.3, SM §XIV, Table 1 row 1; docs/equations.md §8.1):
 ``s = σ(ΔV)`` replaces Eq. 4 (:class:`modworm.neural.static_synapse.StaticSynapses`)."""
 
 from __future__ import annotations

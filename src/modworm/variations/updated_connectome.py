@@ -1,4 +1,4 @@
-"""Updated connectome (paper §3.8.1 variation (2), Fig. 7, Table 1; MODEL.md §8.2):
+"""Updated connectome (paper §3.8.1 variation (2), Fig. 7, Table 1; docs/equations.md §8.2):
 Cook et al. 2019 hermaphrodite gap and chemical adjacency (SI 5, corrected July 2020),
 restricted to the 279 neurons, with the authors' adjustments (``cook2019-adjusted``).
 In the paper's ensembles every trial's synaptic weights vary by ±10 % (Fig. 7B/C)."""

@@ -1,4 +1,4 @@
-"""Neurons with non-linear channels (docs/channels.md; MODEL.md §8, variation 4).
+"""Neurons with non-linear channels (docs/channels.md; docs/equations.md §8.4).
 
 * :class:`Channel`, :class:`CoupledChannel` — write a channel: its current and its
   gates (independent ``(x∞, τ)`` or one linear system ``x' = M(V) x + c(V)``)

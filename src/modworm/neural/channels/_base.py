@@ -1,6 +1,6 @@
 """Voltage-gated channels: the ``Channel`` abstraction and a neuron's ``Membrane``.
 
-docs/channels.md (variation 8.4 of MODEL.md): for a neuron with channels, the leak of Eq. 1
+docs/channels.md (docs/equations.md §8.4): for a neuron with channels, the leak of Eq. 1
 is replaced by the neuron's own channel currents and the neuron uses its own
 capacitance::
 
@@ -244,7 +244,7 @@ class Membrane(eqx.Module):
     def resting_terms(self):
         """``(g_r, j_r)``: the linearisation at rest with gates at steady state (scalars).
 
-        They stand for the neuron in the resting-potential solve (``Vth``, MODEL.md §2)
+        They stand for the neuron in the resting-potential solve (``Vth``, docs/equations.md §2)
         and in the integrator's preconditioner: ``g_r`` is the membrane's slope
         conductance at its resting voltage with the gates frozen.
         """
