@@ -10,7 +10,6 @@ activity travels along the body when the neurons are ordered by soma position
 from __future__ import annotations
 
 import dataclasses
-import re
 from collections.abc import Mapping, Sequence
 from typing import Literal
 
@@ -20,6 +19,12 @@ from numpy.typing import ArrayLike
 
 from modworm._errors import ModwormError
 from modworm.analysis._inputs import check_time, delta_v
+from modworm.analysis._motor_phase import (
+    _class_members,
+    _class_phases,
+    _fit_phase,
+    _motor_columns,
+)
 
 __all__ = [
     "MotorWave",
@@ -351,27 +356,6 @@ def oscillation_period(
     return _oscillation(owner, a[keep], t[keep], dt, band_hz, method, min_autocorrelation)
 
 
-def _class_members(names, cls):
-    pat = re.compile(rf"^{re.escape(cls)}(\d+)$")
-    return [i for i, n in enumerate(names) if pat.match(n)]
-
-
-def _positions(owner, names, positions_um):
-    if positions_um is None:
-        from modworm.data import catalogue
-
-        cat = catalogue()
-        positions_um = dict(zip(cat.names, cat.position_um, strict=True))
-    pos = np.array([float(positions_um.get(n, np.nan)) for n in names])
-    if np.any(~np.isfinite(pos)):
-        missing = [n for n, p in zip(names, pos, strict=True) if not np.isfinite(p)]
-        raise ModwormError(
-            f"`{owner}`: no soma position for {missing[:5]}; give `positions_um` "
-            "(name → µm along the body, head negative)."
-        )
-    return pos
-
-
 def _resolve_classes(owner, classes, dv, names):
     if isinstance(classes, str) and classes != "auto":
         classes = [c.strip() for c in classes.split(",") if c.strip()]
@@ -392,22 +376,6 @@ def _resolve_classes(owner, classes, dv, names):
     if not classes:
         raise ModwormError(f"`{owner}.classes` is empty; give e.g. ('DB', 'VB').")
     return classes
-
-
-def _fit_phase(phase, pos_mm, wts, cls_idx, n_cls):
-    """Weighted least squares phase = offset[class] + slope · position; (slope, R²)."""
-    sw = np.sqrt(wts)
-    a = np.zeros((phase.size, n_cls + 1))
-    a[np.arange(phase.size), cls_idx] = 1.0
-    a[:, -1] = pos_mm
-    coef, *_ = np.linalg.lstsq(a * sw[:, None], phase * sw, rcond=None)
-    res = phase - a @ coef
-    means = np.array([np.average(phase[cls_idx == c], weights=wts[cls_idx == c]) for c in
-                      range(n_cls)])  # fmt: skip
-    ss_tot = float((wts * (phase - means[cls_idx]) ** 2).sum())
-    ss_res = float((wts * res**2).sum())
-    r2 = 1.0 - ss_res / ss_tot if ss_tot > 0 else 0.0
-    return float(coef[-1]), r2
 
 
 def motor_wave(
@@ -480,20 +448,7 @@ def motor_wave(
     keep, dt = _window(owner, t, t0_s, t1_s)
     dv, tw = dv[keep], t[keep]
     cls = _resolve_classes(owner, classes, dv, names)
-    cols, cls_of = [], []
-    for c in cls:
-        members = _class_members(names, c)
-        if not members:
-            raise ModwormError(
-                f"`{owner}`: the run has no neurons of class {c!r} (names like {c}01)."
-            )
-        cols += members
-        cls_of += [c] * len(members)
-    pos = _positions(owner, [names[i] for i in cols], positions_um)
-    order = np.lexsort((np.array(cols), pos))  # head first; ties by the run's order
-    cols = [cols[i] for i in order]
-    cls_of = [cls_of[i] for i in order]
-    pos = pos[order]
+    cols, cls_of, pos = _motor_columns(owner, cls, names, positions_um)
     x = dv[:, cols]
     osc = _oscillation(owner, x, tw, dt, band_hz, method, 0.2)
     f = osc.frequency_hz if frequency_hz is None else float(frequency_hz)
@@ -503,15 +458,7 @@ def motor_wave(
     w = np.hanning(xd.shape[0])
     c = (w[:, None] * xd * np.exp(-2j * np.pi * f * tw)[:, None]).sum(axis=0)
     amp = 2.0 * np.abs(c) / w.sum()
-    phase = np.full(len(cols), np.nan)
-    used = np.zeros(len(cols), dtype=bool)
-    cls_arr = np.array(cls_of)
-    for k in cls:
-        members = np.flatnonzero(cls_arr == k)
-        big = members[amp[members] >= min_amplitude_fraction * amp[members].max()]
-        if big.size and amp[big].max() > 0:
-            phase[big] = np.unwrap(np.angle(c[big]))
-            used[big] = True
+    phase, used = _class_phases(c, amp, cls, cls_of, min_amplitude_fraction)
     slope, r2, lag, speed = np.nan, 0.0, np.nan, np.nan
     n_cls_used = len({cls_of[i] for i in np.flatnonzero(used)})
     if used.sum() >= n_cls_used + 2:
