@@ -26,7 +26,13 @@ from modworm._names import DEFAULT_CONNECTOME, DEFAULT_MUSCLE_MAP
 from modworm.body import Body, Fluid
 from modworm.data import load_connectome
 from modworm.feedback import ProprioceptiveFeedback
-from modworm.muscle import CalciumMuscles, StaticMuscles, load_muscle_map
+from modworm.muscle import (
+    AbstractMuscles,
+    CalciumMuscles,
+    MuscleMap,
+    StaticMuscles,
+    load_muscle_map,
+)
 from modworm.neural import NervousSystem
 
 __all__ = ["FLUIDS", "MUSCLE_MODULES", "WormModel", "default_model"]
@@ -58,11 +64,11 @@ class WormModel(eqx.Module):
         ``None`` for no feedback.
     """
 
-    nervous_system: Any
-    muscle_map: Any
-    muscles: Any
-    body: Any
-    feedback: Any = None
+    nervous_system: NervousSystem
+    muscle_map: MuscleMap
+    muscles: AbstractMuscles
+    body: Body
+    feedback: ProprioceptiveFeedback | None = None
 
     def replace(self, **changes: Any) -> WormModel:
         """A copy with some systems replaced."""
