@@ -1,4 +1,5 @@
-"""Initial posture, body points and midline against the reference conventions (MODEL.md §5)."""
+"""Initial posture, body points and midline against the reference conventions
+(docs/equations.md §5)."""
 
 from __future__ import annotations
 
@@ -16,10 +17,30 @@ from modworm.body import (
     state_from_body0,
 )
 
+#: |ours - reference| for the initial angles φ_k = arcsin(sin x_{k+1} - sin x_k),
+#: x_k = linspace(0, 2π, 25), both evaluated in float64 but by different NumPy releases
+#: (1 ulp apart with numpy 2.4.6). With u = 2^-53 (unit roundoff), per evaluation, against
+#: exact arithmetic on the same double 2π:
+#:   x_k: two roundings (2π/24, then k·step), each ≤ u·x_k ≤ 2π·u  → |δx| ≤ 4π·u ≈ 12.6u
+#:   sin: ≤ 1 ulp (NumPy's accuracy tests, umath-validation-set-sin.csv: float64 1 ulp),
+#:        ≤ u for |sin| < 1, plus |cos|·|δx| ≤ 12.6u                   → ≤ 13.6u
+#:   the difference of two sines (2 × 13.6u) and its rounding (≤ u/4, |d| ≤ 0.27) → ≤ 27.5u
+#:   arcsin: slope ≤ 1/sqrt(1 - 0.262²) = 1.04 (→ 28.6u), plus 1 ulp of |φ| ≤ 0.262
+#:        (arcsin is also 1 ulp in those tests; u/2 here)                → ≤ 29.1u
+#: and two independent evaluations (ours now, the reference's then): ≤ 58.2u < 64u = 2^-47
+#: ≈ 7.1e-15 rad (the observed difference: 2.8e-17 = 0.25u at 0.16 rad). x1, y1 (0 + 0,
+#: sin 0) and the 26 velocities (0) are exact in any release.
+POSTURE_ATOL = 64 * 2.0**-53
+
 
 def test_initial_state_is_reference_body0(posterior_run):
-    np.testing.assert_array_equal(initial_state(Body()), posterior_run["body0"])
-    np.testing.assert_array_equal(state_from_body0(posterior_run["body0"]), posterior_run["body0"])
+    body0 = posterior_run["body0"]
+    ours = initial_state(Body())
+    np.testing.assert_allclose(ours, body0, rtol=0, atol=POSTURE_ATOL)
+    assert ours[0] == body0[0] == 0 and ours[1] == body0[1] == 0
+    assert np.all(ours[26:] == 0) and np.all(body0[26:] == 0)
+    # a copy of the given array: the package against itself, bit for bit
+    np.testing.assert_array_equal(state_from_body0(body0), body0)
 
 
 def test_initial_posture_offset_and_orientation():
