@@ -1,20 +1,12 @@
-"""Canonical names of *C. elegans* neurons and body-wall muscles.
+"""Canonical names of *C. elegans* neurons and body-wall muscles, checked against the
+catalogue.
 
-modworm prints numbered motor-neuron classes with two digits (``VB01``, ``DD06``,
-``AS11``, ``VA12``) and reads both that form and the one-digit form cect and most
-datasets use (``VB1``), in any letter case. Every other neuron name (``AVAL``,
-``PLMR``, ``RIS``) is written as in WormAtlas and cect.
-
-Body-wall muscles are named ``M`` + quadrant (``DL``, ``DR``, ``VL``, ``VR``: dorsal or
-ventral, left or right) + a two-digit number from head (01) to tail (24).
-:data:`MUSCLE_NAMES` lists the 96 names segment-major, the row order of the
-neuron-to-muscle map (docs/equations.md §4). ``MVL24`` does not exist in the animal. It is
-kept so that every segment has four rows; its row is always zero.
-
-Nothing here reads files at import. :func:`canonical_name` without ``valid`` checks
-against the 279 neurons of :func:`modworm.data.catalogue`, which reads cect's data
-the first time it is called. The spelling rules live in ``modworm/data/_naming.py``
-(the data files are named by them); this module adds the catalogue as the default.
+The spelling rules (two-digit motor-neuron classes such as ``VB01``, one-digit input
+accepted; the 96 muscle names segment-major, docs/equations.md §4) live in
+``modworm/data/_naming.py``, which names the data files by them; this module re-exports
+them and adds the catalogue as the default list of valid names. Nothing here reads files
+at import: :func:`canonical_name` without ``valid`` checks against the 279 neurons of
+:func:`modworm.data.catalogue`, which reads the packaged data the first time it is called.
 """
 
 from __future__ import annotations

@@ -108,24 +108,9 @@ def run(
         ds = simulate_neural(model, **common, **initial)
     elif r.kind == "closed-loop":
         ds = simulate_model(model, **common, **initial)
-    elif r.inverse.on == "body":  # the body alone: no chunks, decimated afterwards
-        inv = r.inverse
-        ds = inverse_integration(
-            model,
-            direction=inv.direction,
-            period_s=inv.period_s,
-            wavelength_body=inv.wavelength_body,
-            amplitude=inv.amplitude,
-            turn_bias=inv.turn_bias,
-            on="body",
-            duration_s=r.duration_s,
-            dt_s=r.dt_s,
-            **initial,
-        )
-        if every > 1:
-            ds = ds.isel(time=slice(None, None, every))
     else:
         inv = r.inverse
+        body_only = inv.on == "body"  # the body alone: no chunks, decimated afterwards
         ds = inverse_integration(
             model,
             direction=inv.direction,
@@ -134,9 +119,11 @@ def run(
             amplitude=inv.amplitude,
             turn_bias=inv.turn_bias,
             on=inv.on.replace("-", "_"),
-            **common,
+            **({"duration_s": r.duration_s, "dt_s": r.dt_s} if body_only else common),
             **initial,
         )
+        if body_only and every > 1:
+            ds = ds.isel(time=slice(None, None, every))
     ds.attrs[SPEC_ATTR] = r.to_toml()
     ds.attrs["modworm_version"] = __version__
     ds.attrs["scenario"] = r.meta.name or ""
