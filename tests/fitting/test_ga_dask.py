@@ -78,8 +78,13 @@ def _generation(store, g):
 
 
 def _same_losses(a, b, rel=1e-9):
-    # Dask's nanny runs the workers with one BLAS thread; that changes last bits of the
-    # set-up (tests/experiments/test_survey_runs.py), so 1e-9 relative, not bit for bit
+    # The BLAS thread count no longer differs (the engine runs BLAS on one thread in every
+    # process, modworm._jax.single_threaded_blas; tests/experiments/test_survey_runs.py).
+    # What remains is the batch: FitProblem.evaluate_population runs the 4 members as one
+    # vmapped batch, DaskPopulation in chunks of 2, two differently compiled programs of
+    # the package whose rounding differs and which the 1 s loop amplifies (measured
+    # 2026-12-22: 1.9e-13 relative; the CLI's local and Dask generations were equal bit
+    # for bit). 1e-9, the earlier bound, is kept: package against package, no stored value.
     a, b = np.asarray(a), np.asarray(b)
     assert np.all(np.isfinite(a)) and np.all(np.isfinite(b))
     np.testing.assert_allclose(b, a, rtol=rel, atol=0)
