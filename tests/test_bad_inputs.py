@@ -453,7 +453,15 @@ def _snapshot(d: Path) -> set[str]:
     return {str(p.relative_to(d)) for p in d.rglob("*")}
 
 
-@pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
+#: cases that wait for a timeout (Dask's connect timeout): in the slow set
+SLOW_CASES = {"scheduler-unreachable"}
+
+
+@pytest.mark.parametrize(
+    "case",
+    [pytest.param(c, marks=pytest.mark.slow) if c.id in SLOW_CASES else c for c in CASES],
+    ids=[c.id for c in CASES],
+)
 def test_bad_input(case: Case, tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     if case.memory is not None:

@@ -238,6 +238,7 @@ def test_jit_and_vmap_consistency():
     np.testing.assert_allclose(vm, eager, rtol=1e-12, atol=1e-6)
 
 
+@pytest.mark.slow  # long: moved to -m slow to keep the default suite short
 def test_gradients_are_finite_at_rest_and_match_finite_differences():
     # sqrt(|v_n|) has an infinite derivative at v_n = 0; the implementation uses a
     # zero sub-gradient there so that gradients through a body at rest stay finite.

@@ -109,6 +109,7 @@ def wave_case():
     return y0, forces, ref
 
 
+@pytest.mark.slow  # long: moved to -m slow to keep the default suite short
 def test_parity_with_tight_scipy_sinusoidal_forces(wave_case):
     y0, forces, ref = wave_case
     sol = solve_body(Body(), y0, forces, DT)
@@ -119,6 +120,7 @@ def test_parity_with_tight_scipy_sinusoidal_forces(wave_case):
     assert _com_max_bl(sol.y, ref.y) < 1e-4
 
 
+@pytest.mark.slow  # long: moved to -m slow to keep the default suite short
 def test_parity_with_tight_scipy_constant_forces():
     # a sudden force step excites the elastic buzz: raw angles differ by its phase,
     # smoothed posture and centre of mass agree closely
@@ -170,6 +172,7 @@ def test_advance_jit_and_vmap_over_fluids():
     assert not np.allclose(vm[0], vm[1])
 
 
+@pytest.mark.slow  # long: moved to -m slow to keep the default suite short
 def test_gradient_through_advance():
     forces = jnp.asarray(travelling_wave(1)[0])
     y0 = jnp.asarray(initial_state())

@@ -82,6 +82,7 @@ VARYING = PLM + Periodic(("ASHL", "ASHR"), 800.0, 1.0, 0.25)
 @pytest.mark.parametrize(
     ("stimulus", "duration"), [(PLM, 0.5), (VARYING, 0.3)], ids=["constant", "periodic"]
 )
+@pytest.mark.slow  # long: moved to -m slow to keep the default suite short
 def test_convergence_order_is_two(base_system, settled, stimulus, duration, single_thread_blas):
     """Error vs h = dt/substeps (1, 2, 4, 8) after the transient: slope ≈ 2 (≥ 1.6).
 

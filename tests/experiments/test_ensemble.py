@@ -117,6 +117,7 @@ def seeds():
     return base, seed_variants(base, 3, seed=11)
 
 
+@pytest.mark.slow  # long: moved to -m slow to keep the default suite short
 def test_seed_ensemble_is_reproducible_and_chunking_does_not_change_it(seeds):
     base, variants = seeds
     assert [v.label for v in variants] == ["seed 11", "seed 12", "seed 13"]

@@ -394,6 +394,7 @@ def _cli(*argv, timeout=300):
     return p.returncode, p.stdout, p.stderr
 
 
+@pytest.mark.slow  # long: moved to -m slow to keep the default suite short
 def test_cli_summarize_then_resume_a_store_with_a_damaged_row_and_trace(
     baseline, survey, tmp_path
 ):

@@ -42,6 +42,7 @@ def _env():
     return env
 
 
+@pytest.mark.slow  # long: moved to -m slow to keep the default suite short
 def test_sigterm_mid_survey_then_resume_gives_one_row_per_variant(tmp_path, jax_cache):
     store = tmp_path / "st"
     cmd = [sys.executable, "-m", "modworm.cli", "survey", "ablation", "gentle-posterior",
@@ -135,6 +136,7 @@ def test_noise_and_ablation_change_the_run(serial_rows):
     assert len(set(speed.values())) == 3, speed
 
 
+@pytest.mark.slow  # long: moved to -m slow to keep the default suite short
 def test_process_pool_equals_serial(serial_rows, tmp_path, jax_cache, monkeypatch):
     _, rows = serial_rows
     for var in _BLAS_THREAD_VARS:  # the spawned workers load their BLAS on one thread
@@ -147,6 +149,7 @@ def test_process_pool_equals_serial(serial_rows, tmp_path, jax_cache, monkeypatc
     _same_metrics(rows, pool)
 
 
+@pytest.mark.slow  # long: moved to -m slow to keep the default suite short
 def test_dask_local_cluster_equals_serial(serial_rows, tmp_path, jax_cache, monkeypatch):
     distributed = pytest.importorskip("distributed", reason="pip install 'modworm[cluster]'")
     from modworm.surveys import DaskBackend

@@ -81,6 +81,7 @@ def test_anterior_touch_crawls_backward(reference_loop, reference_dir, model_ord
     assert abs(v - v_ref) <= 0.25 * abs(v_ref), f"speed {v:+.4f} vs reference {v_ref:+.4f}"
 
 
+@pytest.mark.slow  # long: moved to -m slow to keep the default suite short
 def test_loop_matches_scipy_loop_without_feedback():
     """Our loop against SciPy (LSODA rtol 1e-8 / RK45 rtol 1e-8) on the same equations."""
     from modworm.engine import simulate_model

@@ -99,6 +99,7 @@ def test_steady_state_gates_are_a_fixed_point(membrane):
     [("AWAL", AWA(), -75.033), ("AVL", AVL(), -53.936)],
     ids=["AWA", "AVL"],
 )
+@pytest.mark.slow  # long: moved to -m slow to keep the default suite short
 def test_isolated_neuron_at_rest_stays_at_rest(name, membrane, rest):
     assert float(membrane.resting_voltage_mV()) == pytest.approx(rest, abs=1e-3)
     t, V, ds = run_isolated(name, membrane, 0.0, T=0.5, save_gates=True)
@@ -162,6 +163,7 @@ def test_avl_fires_an_action_potential_above_threshold():
     [("AWAL", AWA(), 30.0, 0.4, (20, 40), 0.3), ("AVL", AVL(), 5.0, 0.5, (20,), 0.15)],
     ids=["AWA", "AVL"],
 )
+@pytest.mark.slow  # long: moved to -m slow to keep the default suite short
 def test_isolated_neuron_matches_scipy(name, membrane, amp, T, subs, limit):
     """The 10 ms grid, default h = 0.5 ms (and 0.25 ms), against Radau (rtol 1e-9).
 
@@ -234,6 +236,7 @@ def toy_run(system, amp):
     return V
 
 
+@pytest.mark.slow  # long: moved to -m slow to keep the default suite short
 def test_user_channel_composes_with_jit_vmap_grad():
     system = toy_system(0.5)
     assert system.gate_labels() == ["AIYL.ToyPotassium.n"]
@@ -286,6 +289,7 @@ def test_no_channels_is_the_base_model(base_system):
     assert state[3] == ((), ()) and jax.tree_util.tree_leaves(state[3]) == []
 
 
+@pytest.mark.slow  # long: moved to -m slow to keep the default suite short
 def test_embedding_changes_nothing_outside_reach(base_system):
     """AWAL, AWAR, AVL with channels in the 279-neuron network (0.3 s, PLM stimulus).
 

@@ -93,6 +93,7 @@ def test_integrator_honours_the_step_bound():
     assert CrankNicolsonStaggered(substeps=4).for_system(bounded, 0.01).substeps == 10
 
 
+@pytest.mark.slow  # long: moved to -m slow to keep the default suite short
 def test_network_run_converges_to_scipy():
     sysm = with_static_synapses(toy(), slope_per_mV=0.125, resting="sigmoid")
     dt, T = 0.01, 80
@@ -139,6 +140,7 @@ def _final_V(system, steps=20):
     return Vs[-1]
 
 
+@pytest.mark.slow  # long: moved to -m slow to keep the default suite short
 def test_module_swap_keeps_jit_vmap_grad():
     sysm = with_static_synapses(toy(), slope_per_mV=0.125)
     V_eager = _final_V(sysm)
@@ -159,6 +161,7 @@ def test_module_swap_keeps_jit_vmap_grad():
     assert isinstance(sysm.synapse, StaticSynapses)
 
 
+@pytest.mark.slow  # long: moved to -m slow to keep the default suite short
 def test_with_channel_neurons_converges_to_scipy():
     """Static synapses and a channel neuron (AWA's membrane on AVBL) in one system: the
     implicit substep with the channel currents converges to SciPy (Radau on V and the
