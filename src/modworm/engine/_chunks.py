@@ -41,6 +41,16 @@ class Interrupted(str):
         self.exc = exc
         return self
 
+    @property
+    def signal_name(self) -> str:
+        """``"SIGTERM"`` or ``"SIGINT"``."""
+        return "SIGTERM" if isinstance(self.exc, Terminated) else "SIGINT"
+
+    @property
+    def how(self) -> str:
+        """``"SIGTERM"`` or ``"Ctrl-C"``, as messages and the ``status`` say it."""
+        return "SIGTERM" if self.signal_name == "SIGTERM" else "Ctrl-C"
+
 
 def _keep(v: np.ndarray, first_step: int, every: int) -> np.ndarray:
     """Rows of a chunk (grid steps ``first_step``, ``first_step + 1``, …) on the saved grid
@@ -189,26 +199,24 @@ def report_interrupt(ds, *, failure, dt_s: float, total_s: float, blowup_path):
     ``ds`` holds the grid steps completed before the signal; its ``status`` says
     ``"interrupted at t = … s"``.
     """
-    exc = failure[1].exc
-    signal_name = "SIGTERM" if isinstance(exc, Terminated) else "SIGINT"
+    label = failure[1]
     time_s = float(ds.time[-1]) if ds.sizes.get("time", 0) else 0.0
     saved, why = _save_partial(ds, blowup_path)
     msg = (
-        f"interrupted ({'Ctrl-C' if signal_name == 'SIGINT' else signal_name}) at "
+        f"interrupted ({label.how}) at "
         f"t = {failure[0] * dt_s:.4f} s of {total_s:g} s; the {ds.sizes.get('time', 0)} "
         f"saved grid steps up to t = {time_s:.4f} s were kept"
         + (f" and saved (marked partial) to {str(saved)!r}" if saved else "")
         + (f" ({str(blowup_path)!r} could not be written: {why})" if why else "")
     )
     raise SimulationInterrupted(
-        msg, time_s=time_s, partial=ds, saved_to=saved, signal_name=signal_name
-    ) from exc
+        msg, time_s=time_s, partial=ds, saved_to=saved, signal_name=label.signal_name
+    ) from label.exc
 
 
 def interrupt_status(failure, dt_s: float) -> str:
     """The ``status`` attribute of an interrupted run."""
-    how = "SIGTERM" if isinstance(failure[1].exc, Terminated) else "Ctrl-C"
-    return f"interrupted ({how}) at t = {failure[0] * dt_s:.4f} s: partial result"
+    return f"interrupted ({failure[1].how}) at t = {failure[0] * dt_s:.4f} s: partial result"
 
 
 def report_failure(ds, failure, plan, *, where: str, time_s: float, blowup_path, throw, hint):

@@ -12,6 +12,7 @@ with the estimate and the fixes (docs/engine.md, "Memory").
 from __future__ import annotations
 
 import math
+import operator
 import os
 
 from modworm._errors import ModwormError
@@ -131,12 +132,13 @@ def check_memory(
 
 def check_save_every(save_every) -> int:
     """``save_every`` as a whole number >= 1, or an error naming the value."""
-    ok = isinstance(save_every, int) and not isinstance(save_every, bool)
-    if hasattr(save_every, "__index__") and not isinstance(save_every, bool):
-        save_every, ok = int(save_every.__index__()), True
-    if not ok or save_every < 1:
+    try:
+        k = operator.index(save_every) if not isinstance(save_every, bool) else 0
+    except TypeError:
+        k = 0
+    if k < 1:
         raise ModwormError(
             f"save_every must be a whole number >= 1 (keep every k-th grid step; 1 keeps "
             f"all); got {save_every!r}."
         )
-    return save_every
+    return k

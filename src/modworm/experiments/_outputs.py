@@ -22,7 +22,7 @@ import xarray as xr
 from modworm._errors import ModwormError
 from modworm.engine.result import save_with_fallback
 
-__all__ = ["PLOTS", "OutputWriteError", "check_output_path", "check_output_paths", "write_outputs"]
+__all__ = ["PLOTS", "OutputWriteError", "check_output_path", "write_outputs"]
 
 log = logging.getLogger("modworm.experiments.runner")  # the run's messages, as before the move
 
@@ -87,22 +87,6 @@ def check_output_path(path: str | os.PathLike, *, what: str, suffixes: Sequence[
             "choose another path or change its permissions."
         )
     return p
-
-
-def check_output_paths(paths: Sequence[tuple[str, str | None]]) -> None:
-    """Check ``(what, path)`` pairs (``None`` paths skipped), and that no two are the same
-    file."""
-    seen: dict[Path, str] = {}
-    for what, path in paths:
-        if path is None:
-            continue
-        p = check_output_path(path, what=what)
-        key = p.resolve()
-        if key in seen:
-            raise ModwormError(
-                f"{what} and {seen[key]} are the same file {str(path)!r}; give each its own."
-            )
-        seen[key] = what
 
 
 class OutputWriteError(ModwormError):
