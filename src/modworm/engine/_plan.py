@@ -48,7 +48,9 @@ __all__ = [
     "first_state",
     "init_neural",
     "initial_body",
+    "loop_config",
     "loop_integrator",
+    "model_loop",
     "plan_run",
     "prepare",
     "run_plan",
@@ -313,6 +315,43 @@ def first_state(loop: Loop, neural, y0=None) -> LoopState:
     return LoopState(
         neural, loop.muscles.init_state(), y0, DelayBuffer.init(capacity, loop.system.n)
     )
+
+
+def model_loop(model, phases, bint, *, dt_s: float, feedback, include_body: bool) -> Loop:
+    """What the chunks of ``model`` step: its systems with the run's integrators
+    (``phases``, ``bint``) and ``feedback = (steps, matrix)``."""
+    fb_steps, fb_matrix = feedback
+    return Loop(
+        phases.integ,
+        model.nervous_system,
+        phases.ops,
+        dt_s,
+        muscles=model.muscles,
+        body_integrator=bint,
+        body_state=bint.init(model.body),
+        feedback_matrix=fb_matrix,
+        feedback_steps=fb_steps,
+        include_body=include_body,
+    )
+
+
+def loop_config(model, plan, integrators, fb_steps, include_body: bool, seed: int) -> dict:
+    """The ``config`` attribute of a closed-loop result."""
+    nint, bint = integrators
+    return {
+        "kind": "closed_loop" if include_body else "neural_with_feedback",
+        "model": model.config(),
+        "integrators": {
+            "neural": type(nint).__name__,
+            "neural_substeps": nint.substeps,
+            "body": repr(bint),
+        },
+        "feedback_steps": {"start_step": fb_steps[0], "delay_steps": fb_steps[1]},
+        "duration_s": plan.duration_s,
+        "dt_s": plan.dt_s,
+        "save_every": plan.save_every,
+        "seed": seed,
+    }
 
 
 # ------------------------------------------------------------------------------ driver

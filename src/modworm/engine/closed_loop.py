@@ -30,13 +30,14 @@ from modworm.engine._plan import (
     default_body_integrator,
     feedback_of,
     initial_body,
+    loop_config,
     loop_integrator,
+    model_loop,
     plan_run,
     run_plan,
     run_status,
     start_up_operators,
 )
-from modworm.engine.loop import Loop
 from modworm.engine.result import loop_dataset
 
 if TYPE_CHECKING:
@@ -122,7 +123,7 @@ def simulate_model(
     nint = loop_integrator(neural_integrator, system, dt_s)
     bint = body_integrator or default_body_integrator()
     phases = start_up_operators(nint, system, plan)
-    loop = _model_loop(
+    loop = model_loop(
         model, phases, bint, dt_s=dt_s, feedback=(fb_steps, fb_matrix), include_body=include_body
     )
     # Vth at t = 0 from the run's operators, in NumPy (no solve compiled after the run)
@@ -141,10 +142,10 @@ def simulate_model(
         lagged=frozenset({"muscle_force", "V_E"}),  # rows at the start of each step
     )
     wall = time.perf_counter() - t_start
-    config = _loop_config(model, plan, (nint, bint), fb_steps, include_body, seed)
+    config = loop_config(model, plan, (nint, bint), fb_steps, include_body, seed)
     status, where, time_s = run_status(plan, failure, system.neurons)
     dV_end = arrays["V"][-1] - arrays["Vth"][-1]
-    F_end = np.asarray(_last_forces(model.muscles, jnp.asarray(dV_end)))
+    F_end = np.asarray(last_forces(model.muscles, jnp.asarray(dV_end)))
     ds = loop_dataset(model, plan, arrays, config=config, status=status, forces_at_end=F_end)
     ds.attrs["wall_s"] = wall
     report_failure(
@@ -161,44 +162,8 @@ def simulate_model(
     return ds
 
 
-def _model_loop(model, phases, bint, *, dt_s: float, feedback, include_body: bool) -> Loop:
-    """What the chunks of ``model`` step: its systems with the run's integrators
-    (``phases``, ``bint``) and ``feedback = (steps, matrix)``."""
-    fb_steps, fb_matrix = feedback
-    return Loop(
-        phases.integ,
-        model.nervous_system,
-        phases.ops,
-        dt_s,
-        muscles=model.muscles,
-        body_integrator=bint,
-        body_state=bint.init(model.body),
-        feedback_matrix=fb_matrix,
-        feedback_steps=fb_steps,
-        include_body=include_body,
-    )
-
-
-def _loop_config(model, plan, integrators, fb_steps, include_body: bool, seed: int) -> dict:
-    """The ``config`` attribute of a closed-loop result."""
-    nint, bint = integrators
-    return {
-        "kind": "closed_loop" if include_body else "neural_with_feedback",
-        "model": model.config(),
-        "integrators": {
-            "neural": type(nint).__name__,
-            "neural_substeps": nint.substeps,
-            "body": repr(bint),
-        },
-        "feedback_steps": {"start_step": fb_steps[0], "delay_steps": fb_steps[1]},
-        "duration_s": plan.duration_s,
-        "dt_s": plan.dt_s,
-        "save_every": plan.save_every,
-        "seed": seed,
-    }
-
-
 @eqx.filter_jit
-def _last_forces(muscles, dV):
+def last_forces(muscles, dV):
+    """The muscle forces of the muscles at rest for ``dV`` (the last row of a result)."""
     # one compiled program (cached across runs) instead of a dozen eager operations
     return muscles.forces(muscles.init_state(), dV)
