@@ -32,6 +32,7 @@ __all__ = [
     "PathTable",
     "Scalars",
     "Strings",
+    "Windows",
 ]
 
 
@@ -254,3 +255,32 @@ class ChannelParameters(Kind):
             preset: {k: (dict(v) if isinstance(v, tuple) else v) for k, v in entries}
             for preset, entries in value
         }
+
+
+class Windows(Kind):
+    """Time windows ``[[start_s, end_s], ...]`` (s): in time order, each start < end, not
+    overlapping (a protocol's ``windows_s``)."""
+
+    text = "a list of [start_s, end_s] pairs in seconds, in time order, not overlapping"
+    example = "[[0.0, 2.5], [4.0, 1e9]]"
+
+    def convert(self, value, key):
+        if not isinstance(value, list | tuple) or not value:
+            raise self.fail(key, value)
+        out: list[tuple[float, float]] = []
+        for i, w in enumerate(value):
+            pair = [_number(x) for x in w] if isinstance(w, list | tuple) else None
+            if pair is None or len(pair) != 2 or None in pair or not pair[0] < pair[1]:
+                raise self.fail(
+                    f"{key}[{i}]", w, "must be [start_s, end_s] with start_s < end_s"
+                )
+            if out and pair[0] < out[-1][1]:
+                raise self.fail(
+                    f"{key}[{i}]", w, f"starts before window {i - 1} ends",
+                    fix="list the windows in time order, not overlapping",
+                )  # fmt: skip
+            out.append((float(pair[0]), float(pair[1])))
+        return tuple(out)
+
+    def dump(self, value):
+        return [list(w) for w in value]

@@ -17,6 +17,7 @@ from modworm._names import TOUCH_PRESETS as _TOUCH_PRESET_NAMES
 from modworm.experiments._kinds import (
     FilePath,
     Names,
+    Windows,
 )
 from modworm.experiments._validate import (
     VALUE_CHECKS,
@@ -46,13 +47,22 @@ __all__ = [
 ]
 
 
+@dataclasses.dataclass(frozen=True, kw_only=True)
 class _Protocol(Section):
-    """One stimulation protocol of ``[[stimulus]]`` (a list: the parts are summed)."""
+    """One stimulation protocol of ``[[stimulus]]`` (a list: the parts are summed).
+
+    ``windows_s`` (any protocol, optional): the protocol is on only over these
+    ``[start_s, end_s)`` windows (:class:`~modworm.stimulus.Windowed`); a live run's
+    interventions are written this way.
+    """
 
     KEY: ClassVar[str] = "stimulus[]"
     PROTOCOL: ClassVar[str] = ""
     #: Parameters with a default (filled in by ``resolve``).
     DEFAULTS: ClassVar[dict[str, Any]] = {}
+    windows_s: tuple[tuple[float, float], ...] | None = spec_field(
+        Windows(), doc="on only over these [start_s, end_s) windows"
+    )
 
     def check(self, key: str) -> None:
         missing = [
@@ -61,6 +71,7 @@ class _Protocol(Section):
             if getattr(self, f.name) is None
             and f.name not in self.DEFAULTS
             and f.name not in self.OPTIONAL
+            and f.name != "windows_s"
         ]
         if missing:
             raise spec_error(

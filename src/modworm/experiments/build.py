@@ -25,7 +25,7 @@ from modworm._errors import ModwormError, UnknownNameError
 from modworm._jax import ensure_x64
 from modworm.body import Body, Fluid, RodMaterial, default_integrator
 from modworm.data import load_connectome
-from modworm.engine import load_initial_state
+from modworm.engine import STARTUP_S, load_initial_state
 from modworm.experiments._validate import SpecError, join, spec_error, unknown_key
 from modworm.feedback import ProprioceptiveFeedback
 from modworm.feedback._proprioception import grid_step_advice
@@ -42,6 +42,7 @@ from modworm.stimulus import (
     Pulse,
     Sampled,
     SmoothStep,
+    Windowed,
     neuron_columns,
     preset,
 )
@@ -51,6 +52,7 @@ __all__ = [
     "Built",
     "at_key",
     "build",
+    "build_segments",
     "build_nervous_system",
     "build_stimulus",
     "build_worm",
@@ -285,7 +287,9 @@ STIMULUS_PROTOCOLS = {
 
 def stimulus_part(protocol):
     """The stimulus of one ``[[stimulus]]`` table (a protocol section of the spec)."""
-    return STIMULUS_PROTOCOLS[protocol.PROTOCOL](protocol)
+    part = STIMULUS_PROTOCOLS[protocol.PROTOCOL](protocol)
+    windows = getattr(protocol, "windows_s", None)
+    return part if windows is None else Windowed(part, windows)
 
 
 def neural_parameters(model, key: str = "model.neural"):
@@ -318,3 +322,67 @@ def muscle_module(model, muscle_map):
     cls = MUSCLE_MODULES["calcium" if model.muscles == "calcium" else "static"]
     kw = {k: (list(v) if isinstance(v, tuple) else v) for k, v in model.muscle}
     return cls(np.zeros((96, 1)) if muscle_map is None else muscle_map, **kw)
+
+
+# ============================================================================ timed events
+def build_segments(spec) -> list:
+    """The segments of a closed-loop spec with ``[[events]]``: a
+    :class:`~modworm.engine.live.Segment` (start step, model, feedback on) from t = 0
+    and from each event's ``time_s`` on. A segment's model is the spec's with the
+    neurons ablated so far added to ``model.ablate.neurons`` and its fluid, so that an
+    ablation from an event is the same model as the same ablation written in the spec.
+    When an event switches the feedback, every model carries the feedback module (its
+    delay buffer runs from t = 0) and the segments say whether it is applied.
+    """
+    from modworm.engine.live import Segment  # the live engine: only runs with events
+
+    spec = spec.resolve()
+    switched = any(e.feedback is not None for e in spec.events)
+    base = spec.to_dict()
+    if switched:
+        base["model"]["feedback"]["enabled"] = True
+    static = list(spec.model.ablate.neurons)
+    models: dict[tuple, Any] = {}
+
+    def model_for(ablated: tuple[str, ...], fluid: str, key: str):
+        if (ablated, fluid) not in models:
+            data = dict(base, model=dict(base["model"]))
+            data["model"]["ablate"] = dict(
+                data["model"].get("ablate", {}),
+                neurons=static + [n for n in ablated if n not in static],
+            )
+            if fluid != spec.model.environment.fluid:
+                data["model"]["environment"] = {"fluid": fluid}
+            with at_key(key):
+                models[(ablated, fluid)] = build_worm(type(spec).from_dict(data).resolve())
+        return models[(ablated, fluid)]
+
+    ablated: tuple[str, ...] = ()
+    fluid, feedback = spec.model.environment.fluid, bool(spec.model.feedback.enabled)
+    n_startup = int(round(STARTUP_S / spec.dt_s))
+    T = int(round(spec.duration_s / spec.dt_s))
+    segments = [Segment(0, model_for((), fluid, "model"), feedback)]
+    for i, e in enumerate(spec.events):
+        key = f"events[{i}]"
+        steps = e.time_s / spec.dt_s
+        k = int(round(steps))
+        if abs(steps - k) > 1e-6 * max(1.0, steps):
+            raise spec_error(
+                f"{key}.time_s", f"({e.time_s!r} s) is not a whole number of grid steps "
+                f"dt_s = {spec.dt_s!r} s", fix=f"use e.g. time_s = {k * spec.dt_s:g}",
+            )  # fmt: skip
+        if 0 < k < n_startup or k >= T - 1:
+            raise spec_error(
+                f"{key}.time_s", f"({e.time_s!r} s) is inside the start-up phase "
+                f"(0 < t < {STARTUP_S:g} s) or not before the run's end "
+                f"({spec.duration_s:g} s)", fix=f"use 0 or {STARTUP_S:g} <= time_s < "
+                f"{(T - 1) * spec.dt_s:g}",
+            )  # fmt: skip
+        ablated = tuple(n for n in ablated if n not in e.restore) + tuple(
+            n for n in e.ablate if n not in ablated
+        )
+        fluid = e.fluid or fluid
+        feedback = feedback if e.feedback is None else e.feedback
+        seg = Segment(k, model_for(ablated, fluid, f"{key}.ablate"), feedback)
+        segments = [s for s in segments if s.start_step != k] + [seg]
+    return segments

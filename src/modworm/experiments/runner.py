@@ -18,9 +18,10 @@ from modworm import __version__
 from modworm._errors import ModwormError
 from modworm.analysis import locomotion_direction, mean_signed_speed
 from modworm.engine import inverse_integration, load_dataset, simulate_model, simulate_neural
+from modworm.engine.live import simulate_segments
 from modworm.experiments._outputs import OutputWriteError, check_output_path, write_outputs
 from modworm.experiments._validate import SpecError
-from modworm.experiments.build import build
+from modworm.experiments.build import build, build_segments
 from modworm.experiments.scenarios import SCENARIOS, scenario
 from modworm.experiments.spec import RunSpec
 
@@ -106,6 +107,15 @@ def run(
     )
     if r.kind == "neural":
         ds = simulate_neural(model, **common, **initial)
+    elif r.kind == "closed-loop" and r.events:
+        if every != 1:
+            raise SpecError(
+                "output.save_every",
+                "spec key `output.save_every`: a run with [[events]] saves every grid step; "
+                "remove save_every or the events.",
+            )
+        common.pop("save_every")
+        ds = simulate_segments(build_segments(r), **common, **initial)
     elif r.kind == "closed-loop":
         ds = simulate_model(model, **common, **initial)
     else:

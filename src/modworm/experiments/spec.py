@@ -37,6 +37,7 @@ from modworm.experiments._kinds import (
     Strings,
 )
 from modworm.experiments._outputs import PLOTS
+from modworm.experiments._spec_events import EventSpec, check_events, event
 from modworm.experiments._spec_model import (
     AblationSpec,
     BodySpec,
@@ -240,6 +241,9 @@ class RunSpec(Section):
         an ensemble over seeds varies it (``seed_variants``).
     model, stimulus, initial, inverse, output, meta:
         The sections (``stimulus`` is a tuple of protocols, summed).
+    events:
+        Timed changes of a closed loop (``[[events]]``: ablate, restore, fluid,
+        feedback at ``time_s``); the run is then made of segments (docs/experiments.md).
     """
 
     kind: str | None = spec_field(Choice(KINDS, aliases={"closed_loop": "closed-loop"}))
@@ -254,10 +258,12 @@ class RunSpec(Section):
     initial: InitialSpec = spec_field(InitialSpec, default=InitialSpec())
     inverse: InverseSpec = spec_field(InverseSpec, default=InverseSpec())
     output: OutputSpec = spec_field(OutputSpec, default=OutputSpec())
+    events: tuple[EventSpec, ...] = spec_field(("list", event), default=())
 
     # ------------------------------------------------------------------ checks
     def check(self, key: str = "") -> None:
         kind = self.kind or "closed-loop"
+        check_events(self.events, kind)
         if kind == "neural":
             m = self.model
             for name in ("muscle_map", "muscles"):
@@ -461,6 +467,7 @@ class RunSpec(Section):
             initial=initial,
             inverse=inverse,
             output=self.output,
+            events=self.events,
         )
         object.__setattr__(resolved, _RESOLVED, True)  # not a field: equality ignores it
         return resolved

@@ -16,6 +16,7 @@ from modworm.stimulus._presets import PRESETS, PresetName, preset
 from modworm.stimulus._pulse import Impulse, Pulse
 from modworm.stimulus._sampled import Sampled
 from modworm.stimulus._smooth_step import SmoothStep
+from modworm.stimulus._windowed import Windowed
 
 __all__ = [
     "PRESETS",
@@ -29,6 +30,7 @@ __all__ = [
     "Pulse",
     "Sampled",
     "SmoothStep",
+    "Windowed",
     "neuron_columns",
     "preset",
     "stimulus_on_grid",

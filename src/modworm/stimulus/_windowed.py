@@ -1,0 +1,80 @@
+"""A protocol switched on only over given time windows (the live runs' interventions,
+docs/stimulus.md, "Windows")."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import equinox as eqx
+import jax.numpy as jnp
+from jax import Array
+from jax.typing import ArrayLike
+
+from modworm._errors import ModwormError
+from modworm.stimulus._base import AbstractStimulus, times_column
+
+__all__ = ["Windowed", "check_windows"]
+
+#: Window edges are moved this much earlier (s), as :class:`~modworm.stimulus.Pulse`'s, so
+#: that grid times computed in floating point fall on the intended side of an edge.
+_EDGE_TOLERANCE_S = 1e-9
+
+
+def check_windows(windows, owner: str = "Windowed") -> tuple[tuple[float, float], ...]:
+    """``windows`` as sorted ``(start_s, end_s)`` pairs, each finite with start < end,
+    not overlapping; a message naming the first bad pair otherwise."""
+    out: list[tuple[float, float]] = []
+    try:
+        pairs = [tuple(float(x) for x in w) for w in windows]
+    except (TypeError, ValueError):
+        raise ModwormError(
+            f"{owner}: windows must be [start_s, end_s] pairs of numbers; got {windows!r}."
+        ) from None
+    for i, w in enumerate(pairs):
+        if len(w) != 2 or not all(jnp.isfinite(jnp.asarray(w))) or not w[0] < w[1]:
+            raise ModwormError(
+                f"{owner}: window {i} = {list(w)} must be [start_s, end_s] with finite "
+                "start_s < end_s (s)."
+            )
+        if out and w[0] < out[-1][1]:
+            raise ModwormError(
+                f"{owner}: window {i} = {list(w)} starts before window {i - 1} = "
+                f"{list(out[-1])} ends; list the windows in time order, not overlapping."
+            )
+        out.append((w[0], w[1]))
+    if not out:
+        raise ModwormError(f"{owner}: give at least one [start_s, end_s] window.")
+    return tuple(out)
+
+
+class Windowed(AbstractStimulus):
+    r"""``part`` switched on over the windows :math:`[a_m, b_m)` only:
+    :math:`I(t) = I_{part}(t) \cdot [\exists m: a_m \le t < b_m]`.
+
+    Parameters
+    ----------
+    part:
+        Any protocol.
+    windows_s:
+        ``(start_s, end_s)`` pairs in time order, not overlapping.
+    """
+
+    part: AbstractStimulus
+    windows_s: tuple[tuple[float, float], ...] = eqx.field(static=True)
+    neurons: tuple[str, ...] = eqx.field(static=True)
+
+    def __init__(self, part: AbstractStimulus, windows_s: Sequence[Sequence[float]]) -> None:
+        if not isinstance(part, AbstractStimulus):
+            raise ModwormError(
+                f"`Windowed.part` must be a stimulation protocol; got {type(part).__name__}."
+            )
+        self.part = part
+        self.windows_s = check_windows(windows_s, "Windowed")
+        self.neurons = part.neurons
+
+    def current_pA(self, t_s: ArrayLike) -> Array:
+        t = times_column(t_s) + _EDGE_TOLERANCE_S
+        on = jnp.zeros(t.shape, dtype=bool)
+        for a, b in self.windows_s:
+            on = on | ((t >= a) & (t < b))
+        return jnp.where(on, self.part.current_pA(t_s), 0.0)
