@@ -325,7 +325,7 @@ def muscle_module(model, muscle_map):
 
 
 # ============================================================================ timed events
-def build_segments(spec) -> list:
+def build_segments(spec, cache: dict | None = None) -> list:
     """The segments of a closed-loop spec with ``[[events]]``: a
     :class:`~modworm.engine.live.Segment` (start step, model, feedback on) from t = 0
     and from each event's ``time_s`` on. A segment's model is the spec's with the
@@ -333,6 +333,8 @@ def build_segments(spec) -> list:
     ablation from an event is the same model as the same ablation written in the spec.
     When an event switches the feedback, every model carries the feedback module (its
     delay buffer runs from t = 0) and the segments say whether it is applied.
+    ``cache``: a dict kept between calls for specs that differ only in their events
+    (a live run's), so that each model is built once.
     """
     from modworm.engine.live import Segment  # the live engine: only runs with events
 
@@ -342,10 +344,10 @@ def build_segments(spec) -> list:
     if switched:
         base["model"]["feedback"]["enabled"] = True
     static = list(spec.model.ablate.neurons)
-    models: dict[tuple, Any] = {}
+    models: dict[tuple, Any] = {} if cache is None else cache
 
     def model_for(ablated: tuple[str, ...], fluid: str, key: str):
-        if (ablated, fluid) not in models:
+        if (ablated, fluid, switched) not in models:
             data = dict(base, model=dict(base["model"]))
             data["model"]["ablate"] = dict(
                 data["model"].get("ablate", {}),
@@ -354,8 +356,10 @@ def build_segments(spec) -> list:
             if fluid != spec.model.environment.fluid:
                 data["model"]["environment"] = {"fluid": fluid}
             with at_key(key):
-                models[(ablated, fluid)] = build_worm(type(spec).from_dict(data).resolve())
-        return models[(ablated, fluid)]
+                models[(ablated, fluid, switched)] = build_worm(
+                    type(spec).from_dict(data).resolve()
+                )
+        return models[(ablated, fluid, switched)]
 
     ablated: tuple[str, ...] = ()
     fluid, feedback = spec.model.environment.fluid, bool(spec.model.feedback.enabled)
@@ -371,11 +375,11 @@ def build_segments(spec) -> list:
                 f"{key}.time_s", f"({e.time_s!r} s) is not a whole number of grid steps "
                 f"dt_s = {spec.dt_s!r} s", fix=f"use e.g. time_s = {k * spec.dt_s:g}",
             )  # fmt: skip
-        if 0 < k < n_startup or k >= T - 1:
+        if 0 < k < n_startup or k > T - 1:
             raise spec_error(
                 f"{key}.time_s", f"({e.time_s!r} s) is inside the start-up phase "
-                f"(0 < t < {STARTUP_S:g} s) or not before the run's end "
-                f"({spec.duration_s:g} s)", fix=f"use 0 or {STARTUP_S:g} <= time_s < "
+                f"(0 < t < {STARTUP_S:g} s) or after the run's end "
+                f"({spec.duration_s:g} s)", fix=f"use 0 or {STARTUP_S:g} <= time_s <= "
                 f"{(T - 1) * spec.dt_s:g}",
             )  # fmt: skip
         ablated = tuple(n for n in ablated if n not in e.restore) + tuple(
