@@ -370,3 +370,33 @@ class LiveSession:
         with atomic_path(toml) as tmp:
             Path(tmp).write_text(rerun.to_toml(), encoding="utf-8")
         return nc, toml
+
+    # ------------------------------------------------------------------ for the page
+    replay = False
+
+    def ablated_names(self) -> list[str]:
+        """Neurons without connections now: the spec's and this run's ablations."""
+        return list(self.spec.model.ablate.neurons) + [
+            n for n in self.ablated if n not in self.spec.model.ablate.neurons
+        ]
+
+    def currents_now(self) -> dict[str, float]:
+        """The live currents on now (pA per neuron, the open ones)."""
+        out: dict[str, float] = {}
+        t = self.t_s
+        for c in self.currents:
+            on = c.end_s is None or c.end_s > t
+            if c.protocol == "pulse":
+                on = on and c.start_s <= t < c.start_s + (c.duration_s or 0.0)
+            if on:
+                for n in c.neurons:
+                    out[n] = out.get(n, 0.0) + c.amplitude_pA
+        return out
+
+    def blowup_message(self) -> str:
+        lp = self.loop
+        return (
+            f"the simulation became non-finite at t = {lp.failure_time_s:.3f} s in "
+            f"{lp.failure_where}; the run is paused. Reset to start again (the steps "
+            "before can still be saved)."
+        )
