@@ -58,7 +58,7 @@ def test_every_command_module_has_examples_a_parser_and_a_handler(command):
 def test_the_commands_are_listed_in_the_order_of_the_help():
     assert list(_subcommands(cli._parser())) == [
         "simulate", "connectome", "muscle-map", "plot", "neurons", "animate", "run",
-        "scenario", "bench", "analyze", "survey", "results", "ensemble", "export", "fit",
+        "scenario", "explore", "bench", "analyze", "survey", "results", "ensemble", "export", "fit",
         "validate", "report", "variations",
     ]  # fmt: skip
 

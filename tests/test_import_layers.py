@@ -44,6 +44,7 @@ LAYERS: tuple[tuple[str, frozenset[str]], ...] = tuple(
         ("fitting: connection scales fitted to behaviour", {"fitting"}),
         ("validate: the paper's claims", {"validate"}),
         ("report, bench", {"report", "bench"}),
+        ("explore: the live worm in the browser (a server of live runs)", {"explore"}),
         ("command line", {"cli"}),
     )
 )

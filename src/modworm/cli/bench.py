@@ -1,4 +1,4 @@
-"""``modworm bench neural|loop|ensemble|parts``: speed benchmarks."""
+"""``modworm bench neural|loop|ensemble|parts|explore``: speed benchmarks."""
 
 from __future__ import annotations
 
@@ -16,7 +16,9 @@ EXAMPLES = """examples:
   modworm bench ensemble --device gpu               # on a GPU (exits with a message if none)
   modworm bench parts                               # µs per worm-step of neural, muscles,
                                                     # body vs N = 1, 8, 64, 256 (≈ 2 min)
-  taskset -c 1 modworm bench parts --sizes 1,64     # pinned to one core"""
+  taskset -c 1 modworm bench parts --sizes 1,64     # pinned to one core
+  modworm bench explore                             # the live page in headless Chromium:
+                                                    # fps, × real time, click latency (≈ 1 min)"""
 
 
 def add_parser(subparsers) -> None:
@@ -27,7 +29,7 @@ def add_parser(subparsers) -> None:
         epilog=EXAMPLES,
         formatter_class=FORMATTER,
     )
-    b.add_argument("which", choices=["neural", "loop", "ensemble", "parts"])
+    b.add_argument("which", choices=["neural", "loop", "ensemble", "parts", "explore"])
     b.add_argument("--durations", metavar="S,S", help="simulated durations (s), comma-separated")
     b.add_argument("--no-scipy", action="store_true", help="skip the SciPy reference solve")
     b.add_argument("--json", metavar="FILE.json", help="write the numbers as JSON")
@@ -53,6 +55,15 @@ def add_parser(subparsers) -> None:
         help="the base model's "
         "neural matrices for every variant (Ensemble.run(shared_preconditioner=True))",
     )
+    x = b.add_argument_group("explore")
+    x.add_argument("--source", default="gentle-posterior", help="explore: the scenario or "
+                   "spec (.toml) played live (default gentle-posterior)")  # fmt: skip
+    x.add_argument("--seconds", type=positive_float, default=10.0, metavar="S", help="explore: "
+                   "wall seconds measured at each speed (default 10)")  # fmt: skip
+    x.add_argument("--chunk-s", type=positive_float, metavar="S", help="explore: the live "
+                   "chunk (default: modworm explore's, 0.05 s)")  # fmt: skip
+    x.add_argument("--chromium", metavar="PATH", help="explore: the Chromium to drive "
+                   "(default: the one on PATH)")  # fmt: skip
     b.set_defaults(func=run)
 
 
@@ -72,6 +83,11 @@ def run(args: argparse.Namespace) -> int:
             batch_size=args.batch_size, shared_preconditioner=args.shared_preconditioner,
             device=args.device, workers=args.workers,
         )  # fmt: skip
+    elif args.which == "explore":
+        from modworm.explore.bench import bench_explore  # heavy: loaded when the command runs
+
+        report = bench_explore(args.source, seconds=args.seconds, chromium=args.chromium,
+                               chunk_s=args.chunk_s)  # fmt: skip
     elif args.which == "parts":
         from modworm.bench import bench_parts  # heavy: loaded when the command runs
 

@@ -40,6 +40,9 @@ def add_parser(subparsers) -> None:
                    help="folder for saved live runs (default ./explore-runs)")  # fmt: skip
     p.add_argument("--max-sessions", type=int, default=4,
                    help="live runs side by side (one per page; default 4)")  # fmt: skip
+    p.add_argument("--chunk-s", type=float, default=None, metavar="S",
+                   help="simulated seconds per chunk: changes apply at the next boundary "
+                   "(default 0.05; 0.01 to 1)")  # fmt: skip
     p.set_defaults(func=run)
 
 
@@ -79,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
         )
     if args.max_sessions < 1:
         raise ModwormError(f"--max-sessions must be >= 1; got {args.max_sessions}.")
-    make = session_factory(args.source)
+    make = session_factory(args.source, chunk_s=args.chunk_s)
     sock = _bind(args.host, args.port)
     port = sock.getsockname()[1]
     from pathlib import Path

@@ -9,7 +9,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from modworm._errors import ModwormError
-from modworm.stimulus import Constant, stimulus_on_grid
+from modworm.stimulus import Combined, Constant, stimulus_on_grid
 
 __all__ = [
     "time_grid",
@@ -119,5 +119,10 @@ def stimulus_grid(stimulus, neurons: Sequence[str], t: np.ndarray) -> np.ndarray
         for p in parts[1:]:
             total = total + p
         stimulus = total
-    arr = np.asarray(stimulus_on_grid(stimulus, list(neurons), t), dtype=float)
+    # a sum part by part, in order (as Combined adds them): each part's program is
+    # compiled once per part structure, so adding a part to a sum (a live run's new
+    # current) compiles only the new part, if anything
+    arr = np.zeros((T, n))
+    for part in stimulus.parts if isinstance(stimulus, Combined) else (stimulus,):
+        arr = arr + np.asarray(stimulus_on_grid(part, list(neurons), t), dtype=float)
     return check_finite_array(arr, "stimulus")

@@ -9,19 +9,18 @@ import numpy as np
 
 from modworm._errors import ModwormError
 from modworm.engine import load_dataset
+from modworm.explore._frames import FrameMaker
 
 __all__ = ["ReplaySession"]
 
 
-class ReplaySession:
+class ReplaySession(FrameMaker):
     """Frames of a closed-loop result, played a chunk at a time or sought."""
 
     replay = True
     chunk_s = 0.1
 
     def __init__(self, path: str | Path) -> None:
-        from modworm.explore.session import LiveSession
-
         ds = load_dataset(path)
         if "body_state" not in ds:
             raise ModwormError(
@@ -40,7 +39,6 @@ class ReplaySession:
         model = cfg.get("model", {})
         self._ablated = list(model.get("nervous_system", {}).get("ablated_neurons", []))
         self.fluid, self.feedback_on, self.scenario_on = "agar", True, True
-        self._frames = LiveSession.frames  # the live run's frames, on these rows
         self._frames_com: list = []
         self.blown_up = False
         self.reset()
@@ -58,7 +56,7 @@ class ReplaySession:
         return self.i >= len(self.t)
 
     def _rows(self, lo: int, hi: int) -> list[dict]:
-        return self._frames(self, self.t[lo:hi], self.dV[lo:hi], self.body[lo:hi])
+        return self.frames(self.t[lo:hi], self.dV[lo:hi], self.body[lo:hi])
 
     def advance(self) -> list[dict]:
         """The next chunk's frames (``chunk_s`` of the result)."""
@@ -92,3 +90,9 @@ class ReplaySession:
 
     def save(self, folder, stem=None):
         raise ModwormError("a replayed result is already saved; its spec reruns it.")
+
+    def current_frame(self) -> list[dict]:
+        """The frame at the current position."""
+        i = min(self.i, len(self.t) - 1)
+        self._frames_com = []
+        return self._rows(i, i + 1)

@@ -35,12 +35,15 @@ from modworm.explore._page import hello_message
 from modworm.explore.replay import ReplaySession
 from modworm.explore.session import LiveSession
 
-__all__ = ["ExploreConfig", "create_app"]
+__all__ = ["EXPLORE_CHUNK_S", "ExploreConfig", "create_app", "session_factory"]
 
 log = logging.getLogger("modworm.explore")
 STATIC = Path(__file__).parent / "static"
 COOKIE = "modworm-explore-token"
 SPEEDS: tuple[Any, ...] = (0.25, 0.5, 1, 2, 4, "max")
+#: The live runs' chunk (s): a change applies at the next boundary, so the chunk bounds
+#: the click-to-effect latency (with the page's buffer of 1.5 chunks; docs/explore.md).
+EXPLORE_CHUNK_S = 0.05
 
 
 @dataclasses.dataclass
@@ -128,6 +131,14 @@ class Runner:
             with contextlib.suppress(Exception):
                 await self.ws.send_text(json.dumps(msg, allow_nan=False))
 
+    async def greet(self) -> None:
+        """``hello`` and the frame of the current state (the page draws it at once)."""
+        s = self.session
+        await self.send(hello_message(s, self))
+        frames = await asyncio.to_thread(s.current_frame)
+        await self.send({"type": "frames", "frames": frames, "ablated": s.ablated_names(),
+                         "currents": s.currents_now(), "rtf": 0})  # fmt: skip
+
     def status(self, message: str = "") -> dict:
         return {"type": "status", "state": self.state, "t": round(self.session.t_s, 6),
                 "message": message}  # fmt: skip
@@ -151,6 +162,8 @@ class Runner:
         if frames:
             await self.send({"type": "frames", "frames": frames, "ablated": s.ablated_names(),
                              "currents": s.currents_now(), "rtf": round(rtf, 2)})  # fmt: skip
+        if first and self.state in ("playing", "paused"):
+            await self.send(self.status())  # the "compiling" status ends
         if s.blown_up:
             self.state = "blown_up"
             await self.send(self.status(s.blowup_message()))
@@ -163,12 +176,17 @@ class Runner:
 
     async def play(self) -> None:
         try:
+            due = time.perf_counter()  # when the next chunk is due (absolute: no drift)
             while self.state == "playing":
-                t0 = time.perf_counter()
                 if not await self.chunk():
                     break
-                target = 0.0 if self.speed == "max" else self.session.chunk_s / self.speed
-                await asyncio.sleep(max(0.0, target - (time.perf_counter() - t0)))
+                now = time.perf_counter()
+                if self.speed == "max":
+                    due = now
+                    await asyncio.sleep(0)
+                    continue
+                due = max(due + self.session.chunk_s / self.speed, now - self.session.chunk_s)
+                await asyncio.sleep(max(0.0, due - now))
         except Exception as e:  # a fault in the run: pause and say so
             log.exception("live run failed")
             self.state = "paused"
@@ -208,7 +226,7 @@ class Runner:
                 await asyncio.to_thread(s.reset)
             self.state = "paused"
             self._rtf = []
-            await self.send(hello_message(s, self))
+            await self.greet()
         elif kind == "speed":
             if msg.get("value") not in SPEEDS:
                 raise ModwormError(
@@ -286,7 +304,11 @@ def create_app(config: ExploreConfig) -> Any:
         runner = runners.get(sid)
         await ws.accept()
         if runner is not None and runner.ws is not None:
-            runner = None  # the run is open in another tab: this page gets its own
+            # the page reconnects before its old socket is seen closed: it takes its run
+            # over (only that page knows the run's id: another tab gets a run of its own)
+            playing = runner.state == "playing"
+            await runner.pause()
+            runner.was_playing = runner.was_playing or playing
         if runner is None:
             if len(runners) >= config.max_sessions:
                 await ws.send_text(json.dumps({"type": "error", "message":
@@ -298,7 +320,7 @@ def create_app(config: ExploreConfig) -> Any:
             session = await asyncio.to_thread(config.make_session)
             runner = runners[sid] = Runner(sid, session, config)
         runner.ws, runner.detached_at = ws, None
-        await runner.send(hello_message(runner.session, runner))
+        await runner.greet()
         if runner.was_playing:
             runner.was_playing = False
             runner.start()
@@ -309,12 +331,16 @@ def create_app(config: ExploreConfig) -> Any:
                     await runner.handle(json.loads(text))
                 except (ModwormError, ValueError, TypeError) as e:
                     await runner.send({"type": "error", "message": str(e)})
+                except Exception as e:  # a fault: say it, keep the page connected
+                    log.exception("explore: message failed")
+                    await runner.send({"type": "error", "message": f"internal error: {e!r}"})
         except WebSocketDisconnect:
             pass
         finally:
-            runner.was_playing = runner.state == "playing"
-            await runner.pause()
-            runner.ws, runner.detached_at = None, time.monotonic()
+            if runner.ws is ws:  # not taken over by a reconnected page
+                runner.was_playing = runner.state == "playing"
+                await runner.pause()
+                runner.ws, runner.detached_at = None, time.monotonic()
 
     @contextlib.asynccontextmanager
     async def lifespan(app):
@@ -341,12 +367,15 @@ def create_app(config: ExploreConfig) -> Any:
     return TokenGuard(app, config)
 
 
-def session_factory(source: str, *, title: str = ""):
-    """``make_session`` for a scenario name, a spec file or a result file."""
+def session_factory(source: str, *, title: str = "", chunk_s: float | None = None):
+    """``make_session`` for a scenario name, a spec file or a result file; ``chunk_s``:
+    the live run's chunk (s; default :data:`EXPLORE_CHUNK_S`)."""
     from modworm.experiments.runner import load_spec
 
     if source.endswith(".nc"):
         return lambda: ReplaySession(source)
     spec = load_spec(source)
-    LiveSession  # noqa: B018 - built per page
-    return lambda: LiveSession(spec, title=title)
+    chunk = EXPLORE_CHUNK_S if chunk_s is None else chunk_s
+    if not 0.01 <= chunk <= 1.0:
+        raise ModwormError(f"the chunk must be from 0.01 to 1 s; got {chunk!r}.")
+    return lambda: LiveSession(spec, title=title, chunk_s=chunk)

@@ -21,13 +21,12 @@ from typing import Any
 import numpy as np
 
 from modworm._errors import ModwormError
-from modworm.body import segment_points
 from modworm.engine.live import LIVE_CHUNK_S, LiveLoop
 from modworm.engine.result import save_dataset
 from modworm.experiments import RunSpec
 from modworm.experiments.build import build, build_segments, build_stimulus
+from modworm.explore._frames import FrameMaker
 from modworm.io import atomic_path
-from modworm.units import BODY_LENGTH_UM, BODY_LENGTH_UNITS
 
 __all__ = ["CURRENT_LIMIT_PA", "OPEN_END_S", "LiveSession", "check_names"]
 
@@ -35,11 +34,8 @@ __all__ = ["CURRENT_LIMIT_PA", "OPEN_END_S", "LiveSession", "check_names"]
 CURRENT_LIMIT_PA = 30000.0
 #: End time written for a protocol still on when the run was saved ("until the end").
 OPEN_END_S = 1.0e9
-#: Window (s) of the speed and heading readouts.
-SPEED_WINDOW_S = 1.0
 #: Rise time (s) of the "step" protocol (a smooth step, docs/stimulus.md).
 STEP_RATE_S = 0.05
-_MM = BODY_LENGTH_UM / 1000.0 / BODY_LENGTH_UNITS  # body units → mm
 
 
 def check_names(names: Any, system, what: str = "neurons") -> list[str]:
@@ -91,7 +87,7 @@ class _Current:
         return d
 
 
-class LiveSession:
+class LiveSession(FrameMaker):
     """A live closed loop of ``spec`` (closed-loop kind, one seed)."""
 
     def __init__(self, spec: RunSpec, *, chunk_s: float = LIVE_CHUNK_S, title: str = "") -> None:
@@ -310,43 +306,6 @@ class LiveSession:
         t = (np.arange(k_end - n, k_end) + 1) * self.dt_s
         return self.frames(t, out["V"] - out["Vth"], out["body"])
 
-    def frames(self, t, dV, body) -> list[dict]:
-        """Frames for the page: midline (mm, head first), centre of mass, ΔV, readouts."""
-        body = np.asarray(body)
-        X, Y = segment_points(body[:, 2:26], body[:, 0], body[:, 1])
-        X, Y = np.asarray(X) * _MM, np.asarray(Y) * _MM
-        frames = []
-        for i in range(len(t)):
-            com = np.array([X[i].mean(), Y[i].mean()])
-            self._frames_com.append((float(t[i]), com))
-            speed, heading = self._readouts(com, np.array([X[i, 0], Y[i, 0]]))
-            frames.append({
-                "t": round(float(t[i]), 6),
-                "x": np.round(X[i], 5).tolist(),
-                "y": np.round(Y[i], 5).tolist(),
-                "com": [round(float(com[0]), 5), round(float(com[1]), 5)],
-                "dV": np.round(np.asarray(dV[i]), 2).tolist(),
-                "speed_um_s": round(speed, 2),
-                "heading_deg": round(heading, 1),
-            })  # fmt: skip
-        return frames
-
-    def _readouts(self, com: np.ndarray, head: np.ndarray) -> tuple[float, float]:
-        """Signed speed (µm/s; + = towards the head) over the last second, heading (deg)."""
-        hist = self._frames_com
-        t_now = hist[-1][0]
-        while len(hist) > 2 and hist[0][0] < t_now - SPEED_WINDOW_S:
-            hist.pop(0)
-        t0, c0 = hist[0]
-        d = head - com
-        norm = float(np.hypot(*d)) or 1.0
-        u = d / norm
-        heading = math.degrees(math.atan2(u[1], u[0]))
-        if t_now - t0 <= 0:
-            return 0.0, heading
-        v = (com - c0) / (t_now - t0)
-        return float(v @ u) * 1000.0, heading
-
     # ------------------------------------------------------------------ saving
     def save(self, folder: str | Path, stem: str | None = None) -> tuple[Path, Path]:
         """Write the live run as a result (NetCDF) and as its spec (TOML); returns both
@@ -400,3 +359,9 @@ class LiveSession:
             f"{lp.failure_where}; the run is paused. Reset to start again (the steps "
             "before can still be saved)."
         )
+
+    def current_frame(self) -> list[dict]:
+        """The frame of the current state (what the page shows on connecting)."""
+        last = {k: v[-1][-1:] for k, v in self.loop._pieces.items() if v and len(v[-1])}
+        self._frames_com = []
+        return self.frames([self.t_s], last["V"] - last["Vth"], last["body"])

@@ -60,7 +60,9 @@ class Windowed(AbstractStimulus):
     """
 
     part: AbstractStimulus
-    windows_s: tuple[tuple[float, float], ...] = eqx.field(static=True)
+    #: ``(m, 2)`` float64 array of ``[start_s, end_s)`` rows (a leaf, not static: moving a
+    #: window, as a live run does when a current changes, needs no new compiled program).
+    windows_s: Array
     neurons: tuple[str, ...] = eqx.field(static=True)
 
     def __init__(self, part: AbstractStimulus, windows_s: Sequence[Sequence[float]]) -> None:
@@ -69,12 +71,11 @@ class Windowed(AbstractStimulus):
                 f"`Windowed.part` must be a stimulation protocol; got {type(part).__name__}."
             )
         self.part = part
-        self.windows_s = check_windows(windows_s, "Windowed")
+        self.windows_s = jnp.asarray(check_windows(windows_s, "Windowed"), dtype=float)
         self.neurons = part.neurons
 
     def current_pA(self, t_s: ArrayLike) -> Array:
-        t = times_column(t_s) + _EDGE_TOLERANCE_S
-        on = jnp.zeros(t.shape, dtype=bool)
-        for a, b in self.windows_s:
-            on = on | ((t >= a) & (t < b))
+        t = times_column(t_s) + _EDGE_TOLERANCE_S  # (..., 1)
+        a, b = self.windows_s[:, 0], self.windows_s[:, 1]
+        on = jnp.any((t >= a) & (t < b), axis=-1, keepdims=True)
         return jnp.where(on, self.part.current_pA(t_s), 0.0)
