@@ -6,9 +6,10 @@ core, ``taskset -c 1``; the batched row two, ``taskset -c 0,1``). Wall time is
 from ``os.wait4``. The two trees run interleaved, row by row and repeat by repeat
 (before, after, before, after, …), so a change of the machine's load hits both.
 
-Compile caches: every (tree, row) gets its own fresh, empty JAX compilation-cache folder
-(``JAX_COMPILATION_CACHE_DIR``). The first run of a row in it is the "cold" run; the
-repeats after it find the cache warm (a user's second run).
+Compile caches: every (tree, row) gets its own fresh, empty user cache folder
+(``XDG_CACHE_HOME``: the command line's default compile cache lives under it, as a
+user's does). The first run of a row in it is the "cold" run; the repeats after it find
+the cache warm (a user's second run).
 
     python scripts/bench_speed_table.py \\
         --before-python /work/main/.venv/bin/python --before-src /tmp/wt-before/src \\
@@ -312,8 +313,13 @@ class Bench:
         src = self.trees[tree][1]
         if src:
             env["PYTHONPATH"] = str(Path(src).resolve())
-        env["JAX_COMPILATION_CACHE_DIR"] = str(cache)
-        env.pop("MODWORM_NO_COMPILE_CACHE", None)
+        # the user's default cache (platformdirs' user cache dir under XDG_CACHE_HOME),
+        # fresh per tree and row: what a user's first and later runs find
+        env["XDG_CACHE_HOME"] = str(cache)
+        for name in ("JAX_COMPILATION_CACHE_DIR", "MODWORM_NO_COMPILE_CACHE",
+                     "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS",
+                     "JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES"):  # fmt: skip
+            env.pop(name, None)
         return env
 
     def one(self, spec: dict, tree: str, rep: int, cold: bool) -> dict:

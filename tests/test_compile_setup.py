@@ -74,3 +74,18 @@ def test_no_compile_cache_flag_and_variable_turn_it_off(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "CACHE None" in r.stdout
     assert not (tmp_path / "xdg" / "modworm" / "jax").exists()
+
+
+
+def test_a_cache_folder_given_to_jax_caches_small_programs_too(tmp_path):
+    """With ``JAX_COMPILATION_CACHE_DIR`` set, the command line keeps that folder and
+    still caches every program (JAX's own threshold skips those compiled in under 1 s:
+    a run's ~25 small programs, 1.4 s of a repeated 1 s run). Both set-ups: JAX not yet
+    imported (deferred to environment variables) and already imported."""
+    for case, code in (("deferred", _CLI_THEN_COMPILE),
+                       ("imported", "import jax\n" + _CLI_THEN_COMPILE)):  # fmt: skip
+        own = tmp_path / f"own-cache-{case}"
+        r = _run(code, tmp_path, JAX_COMPILATION_CACHE_DIR=str(own))
+        assert r.returncode == 0, r.stderr
+        assert f"CACHE {own}" in r.stdout, case
+        assert own.is_dir() and any(own.iterdir()), f"{case}: the small program was not cached"

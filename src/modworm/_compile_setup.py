@@ -66,10 +66,12 @@ def enable_compile_cache(
     """Turn on JAX's persistent compilation cache in ``path`` (default: the user cache).
 
     Every program is cached, however quickly it compiled (``min_compile_time_secs`` 0:
-    the set-up runs some 140 small programs at 10–30 ms each). The directory is not
+    the set-up runs some 140 small programs at 10–30 ms each), also in a directory
+    configured for JAX already unless its thresholds are set by their environment
+    variables. The directory is not
     trimmed (JAX's size limit needs the ``filelock`` package); it holds a few MB per
     model structure and can be deleted at any time. A cache directory configured for JAX already
-    (``JAX_COMPILATION_CACHE_DIR``) is left as it is. Returns the directory in use, or
+    (``JAX_COMPILATION_CACHE_DIR``) is kept. Returns the directory in use, or
     ``None`` when the cache stays off (``MODWORM_NO_COMPILE_CACHE`` set to anything
     but ``0``/empty).
 
@@ -82,20 +84,24 @@ def enable_compile_cache(
     if os.environ.get(NO_COMPILE_CACHE_ENV, "") not in ("", "0"):
         return None
     if defer and "jax" not in sys.modules:
+        for option in _CACHE_OPTIONS[1:]:
+            os.environ.setdefault(option.upper(), "0")
         where = os.environ.get("JAX_COMPILATION_CACHE_DIR")
         if where:
             return where
         path = compile_cache_dir() if path is None else path
         os.environ[_CACHE_OPTIONS[0].upper()] = str(path)
-        for option in _CACHE_OPTIONS[1:]:
-            os.environ.setdefault(option.upper(), "0")
         return str(path)
     import jax
 
+    # every program cached, also in a folder the user gave JAX (JAX_COMPILATION_CACHE_DIR):
+    # with JAX's default thresholds the ~25 small programs of a run (10–60 ms each) were
+    # compiled again by every run, 1.4 s of a repeated 1 s run
+    for option, zero in zip(_CACHE_OPTIONS[1:], (0.0, 0), strict=True):
+        if option.upper() not in os.environ:
+            jax.config.update(option, zero)
     if jax.config.jax_compilation_cache_dir:
         return jax.config.jax_compilation_cache_dir
     path = compile_cache_dir() if path is None else path
     jax.config.update(_CACHE_OPTIONS[0], str(path))
-    jax.config.update(_CACHE_OPTIONS[1], 0.0)
-    jax.config.update(_CACHE_OPTIONS[2], 0)
     return str(path)
