@@ -174,7 +174,8 @@ def _target_text(how: str, arg) -> str:
 
 def _fmt_s(x: float) -> str:
     if x >= 120:
-        return f"{int(x // 60)} min {x % 60:02.0f} s"
+        whole = round(x)
+        return f"{whole // 60} min {whole % 60:02d} s"
     return f"{x:.3g} s" if x < 10 else f"{x:.1f} s"
 
 

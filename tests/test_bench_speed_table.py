@@ -125,3 +125,9 @@ def test_from_json_rebuilds_the_table(bst, tmp_path):
     src.write_text(json.dumps({"meta": {}, "records": records}))
     assert bst.main(["--from-json", str(src), "--out", str(tmp_path / "table")]) == 0
     assert (tmp_path / "table.md").read_text() == bst.markdown(records)
+
+
+def test_minutes_round_as_a_whole(bst):
+    assert bst._fmt_s(839.98) == "14 min 00 s"
+    assert bst._fmt_s(809.81) == "13 min 30 s"
+    assert bst._fmt_s(96.3) == "96.3 s"
