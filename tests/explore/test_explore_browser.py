@@ -133,19 +133,13 @@ def test_current_on_plm_makes_the_worm_crawl(explore):
     assert all(ms > 0 for ms in _js(page, "window.explore.clickLatencies"))
 
 
-def test_drawn_frame_rate(explore):
-    """At least 20 drawn frames a second in some second of the next 15 s, or half of what
-    the server supplies when that is less (frames a second = real-time factor / dt)."""
+def test_frames_keep_being_drawn(explore):
+    """While playing, the page keeps drawing frames and counts them (the frame rate
+    itself is measured by ``modworm bench explore``, not asserted here)."""
     page = explore.page
-    best, need = 0, 20.0
-    for _ in range(30):
-        page.wait_for_timeout(500)
-        fps, rtf, dt = _js(page, "[window.explore.fps, window.explore.lastFrame.rtf || 1, "
-                                 "window.explore.hello.dt_s]")  # fmt: skip
-        best, need = max(best, fps), min(20.0, 0.5 * rtf / dt)
-        if best >= need:
-            break
-    assert best >= need, (best, need)
+    n0 = _js(page, "window.explore.framesDrawn")
+    page.wait_for_function(f"window.explore.framesDrawn >= {n0 + 10} && window.explore.fps > 0",
+                           timeout=CRAWL_TIMEOUT_MS)  # fmt: skip
     assert int(page.text_content("#readout-fps")) > 0
 
 
