@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import socket
 import sys
+from pathlib import Path
 
 from modworm._errors import ModwormError
 from modworm.cli._flags import FORMATTER
@@ -85,8 +86,6 @@ def run(args: argparse.Namespace) -> int:
     make = session_factory(args.source, chunk_s=args.chunk_s)
     sock = _bind(args.host, args.port)
     port = sock.getsockname()[1]
-    from pathlib import Path
-
     cfg = ExploreConfig(
         make_session=make, host=args.host, port=port, out_dir=Path(args.out_dir).resolve(),
         max_sessions=args.max_sessions,

@@ -68,6 +68,9 @@ class NeuronCatalogue:
         WormAtlas description of the cell type (e.g. ``"Motor neuron, interneuron"``).
     provenance : str
         The files and rules the catalogue was built from.
+    soma_um : ndarray of float64, shape (n, 3), or None
+        The soma's position in c302's NeuroML cell files (µm; columns x left–right,
+        y anterior–posterior as :attr:`position_um`, z dorsoventral); None when not given.
     """
 
     names: tuple[str, ...]
@@ -78,6 +81,7 @@ class NeuronCatalogue:
     receptors: tuple[tuple[str, ...], ...]
     cell_type: tuple[str, ...]
     provenance: str
+    soma_um: np.ndarray | None = None
     _index: dict[str, int] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -90,6 +94,12 @@ class NeuronCatalogue:
         set_("receptors", tuple(_as_tuple(r) for r in self.receptors))
         set_("inhibitory", _readonly(np.asarray(self.inhibitory, dtype=bool)))
         set_("position_um", _readonly(np.asarray(self.position_um, dtype=np.float64)))
+        if self.soma_um is not None:
+            set_("soma_um", _readonly(np.asarray(self.soma_um, dtype=np.float64)))
+            if self.soma_um.shape != (n, 3):
+                raise ModwormError(
+                    f"NeuronCatalogue.soma_um must have shape ({n}, 3); got {self.soma_um.shape}."
+                )
         for fname in ("group", "neurotransmitter", "cell_type", "receptors"):
             if len(getattr(self, fname)) != n:
                 raise ModwormError(f"NeuronCatalogue.{fname} must have {n} entries.")
@@ -229,4 +239,5 @@ def catalogue() -> NeuronCatalogue:
         receptors=tuple(tuple(x for x in r[4].split(";") if x) for r in rows),
         cell_type=tuple(r[5] for r in rows),
         provenance=_provenance(),
+        soma_um=np.array([[_float(x) for x in r[6:9]] for r in rows], dtype=np.float64),
     )

@@ -213,13 +213,13 @@ class LiveLoop:
         """``model`` (same neurons and module types) from grid step :attr:`k` on."""
         if list(model.nervous_system.neurons) != self.neurons:
             raise ModwormError("LiveLoop.set_model: the new model has other neurons.")
-        if feedback_on is not None:
-            self._feedback_on = bool(feedback_on)
         if 0 < self.k < self.n_startup:
             raise ModwormError(
                 f"LiveLoop.set_model: changes apply at t = 0 or after the start-up phase "
                 f"({self.n_startup * self.dt_s:g} s); the run is at step {self.k}."
             )
+        if feedback_on is not None:
+            self._feedback_on = bool(feedback_on)
         self.model = model
         if self.k == 0:
             self._segments = [Segment(0, model, self._feedback_on)]
@@ -293,7 +293,8 @@ class LiveLoop:
                 f"{self.failure_where}; reset it (a new LiveLoop)."
             )
         if self.k == 0:
-            out, length = self._start(), self.n_startup
+            out, length = self._start(), self.n_startup  # sets the state unless it blew up
+            bad = first_nonfinite(out)
         else:
             length = self.chunk_len if n_steps is None else int(n_steps)
             if length < 1:
@@ -301,9 +302,9 @@ class LiveLoop:
             lp = self._loop._replace(neural_integrator=self._phases.integ)
             state, out = loop_chunk(lp, self._state, self._inputs(self.k, length))
             out = {k: np.asarray(v)[:length] for k, v in out.items()}
-            if first_nonfinite(out) is None:
+            bad = first_nonfinite(out)
+            if bad is None:
                 self._state = state
-        bad = first_nonfinite(out)
         if bad is not None:
             row, label = bad
             out = {k: v[:row] for k, v in out.items()}
@@ -327,6 +328,11 @@ class LiveLoop:
         return "" if self.failure is None else failure_place(self.failure[1], self.neurons)
 
     # ------------------------------------------------------------------ the result
+    def last_rows(self) -> dict[str, np.ndarray]:
+        """The newest row of each output (``V``, ``s``, ``Vth``, ``body``: the current
+        state), each of shape ``(1, …)``."""
+        return {k: v[-1][-1:] for k, v in self._pieces.items() if v and len(v[-1])}
+
     def arrays(self) -> dict[str, np.ndarray]:
         """Every row so far, joined (``V``, ``s``, ``Vth``, ``body``: k + 1 rows)."""
         return {k: np.concatenate(v, axis=0) for k, v in self._pieces.items()}

@@ -25,7 +25,7 @@ from modworm.experiments.build import build, build_segments
 from modworm.experiments.scenarios import SCENARIOS, scenario
 from modworm.experiments.spec import RunSpec
 
-__all__ = ["OutputWriteError", "load_spec", "rerun", "run", "spec_of", "summary"]
+__all__ = ["OutputWriteError", "load_spec", "rerun", "run", "spec_of", "stamp_result", "summary"]
 
 log = logging.getLogger(__name__)
 
@@ -134,12 +134,20 @@ def run(
         )
         if body_only and every > 1:
             ds = ds.isel(time=slice(None, None, every))
+    stamp_result(ds, r)
+    if write:
+        write_outputs(ds, r, frame_progress)
+    return ds
+
+
+def stamp_result(ds, r: RunSpec):
+    """``ds`` with the attributes a result of the resolved spec ``r`` carries (its spec
+    as TOML, the version, the scenario and the kind: what :func:`rerun` reads); returns
+    ``ds``."""
     ds.attrs[SPEC_ATTR] = r.to_toml()
     ds.attrs["modworm_version"] = __version__
     ds.attrs["scenario"] = r.meta.name or ""
     ds.attrs["kind"] = r.kind
-    if write:
-        write_outputs(ds, r, frame_progress)
     return ds
 
 

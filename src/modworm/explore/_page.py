@@ -3,28 +3,29 @@ motor neurons from head to tail, the controls' choices and the run's settings.""
 
 from __future__ import annotations
 
-import csv
 import functools
-from importlib import resources
 from typing import Any
 
-from modworm.explore.session import CURRENT_LIMIT_PA
+from modworm._names import FLUIDS
+from modworm.data import catalogue
+from modworm.explore.session import CURRENT_LIMIT_PA, PROTOCOLS
 from modworm.units import BODY_LENGTH_UM
 
-__all__ = ["hello_message", "neuron_table"]
+__all__ = ["SPEEDS", "hello_message", "neuron_table"]
+
+#: The run speeds the page offers (× real time; "max": as fast as it computes).
+SPEEDS: tuple[Any, ...] = (0.25, 0.5, 1, 2, 4, "max")
 
 
 @functools.cache
 def neuron_table() -> tuple[dict, ...]:
     """The catalogue's neurons: name, group, soma position (µm; x anterior → posterior,
-    y dorsoventral, z left–right: c302's soma_y, soma_z, soma_x)."""
-    text = resources.files("modworm.data").joinpath("files/catalogue.csv").read_text("utf-8")
-    rows = csv.DictReader(ln for ln in text.splitlines() if not ln.startswith("#"))
+    y dorsoventral, z left–right: the catalogue's ``soma_um`` columns 1, 2, 0)."""
+    cat = catalogue()
     return tuple(
-        {"name": r["name"], "group": r["group"], "x": float(r["soma_y_um"]),
-         "y": float(r["soma_z_um"]), "z": float(r["soma_x_um"])}
-        for r in rows
-    )  # fmt: skip
+        {"name": name, "group": group, "x": float(p[1]), "y": float(p[2]), "z": float(p[0])}
+        for name, group, p in zip(cat.names, cat.group, cat.soma_um, strict=True)
+    )
 
 
 def hello_message(session, runner) -> dict[str, Any]:
@@ -44,9 +45,9 @@ def hello_message(session, runner) -> dict[str, Any]:
         "neurons": neurons,
         "motor_order": [n["name"] for n in motor],
         "current_limit_pA": CURRENT_LIMIT_PA,
-        "protocols": ["constant", "step", "pulse"],
-        "speeds": [0.25, 0.5, 1, 2, 4, "max"],
-        "environments": ["agar", "water"],
+        "protocols": list(PROTOCOLS),
+        "speeds": list(SPEEDS),
+        "environments": list(FLUIDS),
         "settings": {
             "speed": runner.speed,
             "environment": session.fluid,

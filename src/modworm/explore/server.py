@@ -31,7 +31,7 @@ from starlette.routing import Route, WebSocketRoute
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
 from modworm._errors import ModwormError
-from modworm.explore._page import hello_message
+from modworm.explore._page import SPEEDS, hello_message
 from modworm.explore.replay import ReplaySession
 from modworm.explore.session import LiveSession
 
@@ -40,7 +40,6 @@ __all__ = ["EXPLORE_CHUNK_S", "ExploreConfig", "create_app", "session_factory"]
 log = logging.getLogger("modworm.explore")
 STATIC = Path(__file__).parent / "static"
 COOKIE = "modworm-explore-token"
-SPEEDS: tuple[Any, ...] = (0.25, 0.5, 1, 2, 4, "max")
 #: The live runs' chunk (s): a change applies at the next boundary, so the chunk bounds
 #: the click-to-effect latency (with the page's buffer of 1.5 chunks; docs/explore.md).
 EXPLORE_CHUNK_S = 0.05
@@ -135,9 +134,13 @@ class Runner:
         """``hello`` and the frame of the current state (the page draws it at once)."""
         s = self.session
         await self.send(hello_message(s, self))
-        frames = await asyncio.to_thread(s.current_frame)
+        await self.send_frames(await asyncio.to_thread(s.current_frame))
+
+    async def send_frames(self, frames: list[dict], rtf: float = 0.0) -> None:
+        """A ``frames`` message: the frames with the run's ablations and currents now."""
+        s = self.session
         await self.send({"type": "frames", "frames": frames, "ablated": s.ablated_names(),
-                         "currents": s.currents_now(), "rtf": 0})  # fmt: skip
+                         "currents": s.currents_now(), "rtf": round(rtf, 2)})  # fmt: skip
 
     def status(self, message: str = "") -> dict:
         return {"type": "status", "state": self.state, "t": round(self.session.t_s, 6),
@@ -160,8 +163,7 @@ class Runner:
         sim = sum(a for a, _ in self._rtf)
         rtf = sim / max(sum(b for _, b in self._rtf), 1e-9) if self._rtf else 0.0
         if frames:
-            await self.send({"type": "frames", "frames": frames, "ablated": s.ablated_names(),
-                             "currents": s.currents_now(), "rtf": round(rtf, 2)})  # fmt: skip
+            await self.send_frames(frames, rtf)
         if first and self.state in ("playing", "paused"):
             await self.send(self.status())  # the "compiling" status ends
         if s.blown_up:
@@ -248,9 +250,7 @@ class Runner:
         if not getattr(s, "replay", False):
             raise ModwormError("seek applies to a replayed result only.")
         await self.pause()
-        frames = s.seek(t)
-        await self.send({"type": "frames", "frames": frames, "ablated": s.ablated_names(),
-                         "currents": s.currents_now(), "rtf": 0})  # fmt: skip
+        await self.send_frames(s.seek(t))
 
     async def intervene(self, kind: str, msg: dict) -> None:
         s = self.session

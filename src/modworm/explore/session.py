@@ -2,12 +2,13 @@
 and the interventions made so far, written as timed stimuli and events of a spec
 (docs/explore.md).
 
-Every intervention takes effect at the next chunk boundary ``t_c`` (the chunks are
-0.1 s): a current from the grid step after it (its protocol is on over
-``[t_c + dt, …)``), an ablation, restoration, fluid or feedback change from ``t_c``
-(an ``[[events]]`` table). The live stimulus and models are built from that spec by the
-same functions :func:`modworm.experiments.run` uses, so the saved spec reruns the live
-trajectory bit for bit (``modworm run live.toml``; tests/explore/test_session.py).
+Every intervention takes effect at the next chunk boundary ``t_c`` (chunks of
+``chunk_s``; 0.05 s in ``modworm explore``): a current from the grid step after it (its
+protocol is on over ``[t_c + dt, …)``), an ablation, restoration, fluid or feedback
+change from ``t_c`` (an ``[[events]]`` table). The live stimulus and models are built
+from that spec by the same functions :func:`modworm.experiments.run` uses, so the saved
+spec reruns the live trajectory bit for bit (``modworm run live.toml``;
+tests/explore/test_session.py).
 """
 
 from __future__ import annotations
@@ -21,17 +22,21 @@ from typing import Any
 import numpy as np
 
 from modworm._errors import ModwormError
+from modworm._names import FLUIDS
 from modworm.engine.live import LIVE_CHUNK_S, LiveLoop
 from modworm.engine.result import save_dataset
 from modworm.experiments import RunSpec
 from modworm.experiments.build import build, build_segments, build_stimulus
+from modworm.experiments.runner import stamp_result
 from modworm.explore._frames import FrameMaker
 from modworm.io import atomic_path
 
-__all__ = ["CURRENT_LIMIT_PA", "OPEN_END_S", "LiveSession", "check_names"]
+__all__ = ["CURRENT_LIMIT_PA", "OPEN_END_S", "PROTOCOLS", "LiveSession", "check_names"]
 
-#: Largest |current| (pA) the page may inject (10× the touch presets' 3000 pA... bound).
+#: Largest |current| (pA) the page may inject (ten times the 3000 pA of a harsh touch).
 CURRENT_LIMIT_PA = 30000.0
+#: The page's current protocols (``step``: a smooth step; docs/explore.md).
+PROTOCOLS: tuple[str, ...] = ("constant", "step", "pulse")
 #: End time written for a protocol still on when the run was saved ("until the end").
 OPEN_END_S = 1.0e9
 #: Rise time (s) of the "step" protocol (a smooth step, docs/stimulus.md).
@@ -138,7 +143,7 @@ class LiveSession(FrameMaker):
 
     def _boundary(self) -> int:
         """The grid step at which a change asked for now takes effect."""
-        return self.loop.k if self.loop.k else 0
+        return self.loop.k
 
     # ------------------------------------------------------------------ interventions
     def set_current(self, neurons, protocol: str, amplitude_pA, duration_s=None) -> float:
@@ -146,10 +151,8 @@ class LiveSession(FrameMaker):
         time it takes effect (s). ``protocol``: ``constant`` (until changed),
         ``step`` (a smooth step), ``pulse`` (for ``duration_s``). Amplitude 0 clears."""
         names = check_names(neurons, self.model.nervous_system)
-        if protocol not in ("constant", "step", "pulse"):
-            raise ModwormError(
-                f"protocol must be 'constant', 'step' or 'pulse'; got {protocol!r}."
-            )
+        if protocol not in PROTOCOLS:
+            raise ModwormError(f"protocol must be one of {list(PROTOCOLS)}; got {protocol!r}.")
         amp = _number(amplitude_pA, "amplitude_pA (pA)", -CURRENT_LIMIT_PA, CURRENT_LIMIT_PA)
         dur = None
         if protocol == "pulse":
@@ -221,8 +224,8 @@ class LiveSession(FrameMaker):
         return self._boundary() * self.dt_s
 
     def set_fluid(self, fluid: str) -> float:
-        if fluid not in ("agar", "water"):
-            raise ModwormError(f"environment must be 'agar' or 'water'; got {fluid!r}.")
+        if fluid not in FLUIDS:
+            raise ModwormError(f"environment must be one of {list(FLUIDS)}; got {fluid!r}.")
         if fluid != self.fluid:
             self._event(fluid=fluid)
         return self._boundary() * self.dt_s
@@ -318,13 +321,7 @@ class LiveSession(FrameMaker):
         spec = self.live_spec()
         nc, toml = folder / f"{stem}.nc", folder / f"{stem}.toml"
         rerun = spec.with_overrides({"output.file": str(folder / f"{stem}-rerun.nc")})
-        ds = self.loop.dataset()
-        ds.attrs["spec"] = spec.resolve().to_toml()
-        ds.attrs["scenario"] = spec.meta.name or ""
-        ds.attrs["kind"] = "closed-loop"
-        from modworm import __version__
-
-        ds.attrs["modworm_version"] = __version__
+        ds = stamp_result(self.loop.dataset(), spec.resolve())
         save_dataset(ds, nc)
         with atomic_path(toml) as tmp:
             Path(tmp).write_text(rerun.to_toml(), encoding="utf-8")
@@ -362,6 +359,6 @@ class LiveSession(FrameMaker):
 
     def current_frame(self) -> list[dict]:
         """The frame of the current state (what the page shows on connecting)."""
-        last = {k: v[-1][-1:] for k, v in self.loop._pieces.items() if v and len(v[-1])}
+        last = self.loop.last_rows()
         self._frames_com = []
         return self.frames([self.t_s], last["V"] - last["Vth"], last["body"])

@@ -3,6 +3,7 @@ docs/stimulus.md, "Windows")."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import equinox as eqx
@@ -31,7 +32,7 @@ def check_windows(windows, owner: str = "Windowed") -> tuple[tuple[float, float]
             f"{owner}: windows must be [start_s, end_s] pairs of numbers; got {windows!r}."
         ) from None
     for i, w in enumerate(pairs):
-        if len(w) != 2 or not all(jnp.isfinite(jnp.asarray(w))) or not w[0] < w[1]:
+        if len(w) != 2 or not all(math.isfinite(x) for x in w) or not w[0] < w[1]:
             raise ModwormError(
                 f"{owner}: window {i} = {list(w)} must be [start_s, end_s] with finite "
                 "start_s < end_s (s)."

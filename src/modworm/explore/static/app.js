@@ -618,6 +618,14 @@
     dirty = true;
   }
 
+  function ring(ctx, x, y, radius, color) {
+    ctx.beginPath();
+    ctx.arc(x, y, radius, 0, 2 * Math.PI);
+    ctx.strokeStyle = color;
+    ctx.lineWidth = 2;
+    ctx.stroke();
+  }
+
   function drawMap(f) {
     const [ctx, w, h] = prepare($("neuron-map"));
     if (!hello) return;
@@ -642,20 +650,8 @@
         ctx.lineWidth = 0.75;
         ctx.stroke();
       }
-      if (highlight.has(n)) {
-        ctx.beginPath();
-        ctx.arc(x, y, 7, 0, 2 * Math.PI);
-        ctx.strokeStyle = "#f0a400";
-        ctx.lineWidth = 2;
-        ctx.stroke();
-      }
-      if (sel.has(n)) {
-        ctx.beginPath();
-        ctx.arc(x, y, 8.5, 0, 2 * Math.PI);
-        ctx.strokeStyle = "#111";
-        ctx.lineWidth = 2;
-        ctx.stroke();
-      }
+      if (highlight.has(n)) ring(ctx, x, y, 7, "#f0a400");
+      if (sel.has(n)) ring(ctx, x, y, 8.5, "#111");
     }
     for (const n of E.selected) {
       const i = index.get(n);
