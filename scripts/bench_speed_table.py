@@ -124,16 +124,13 @@ def summary(records: list[dict], row: str, tree: str) -> dict | None:
     if not vals:
         return None
     rate = row_spec(row).get("kind") == "metric"
-    cpus = [r["cpu_s"] for r in recs if r.get("rc", 0) == 0]
     sims = [r["sim_wall_s"] for r in recs if r.get("sim_wall_s") is not None]
     return {
         "median": statistics.median(vals),
         "best": max(vals) if rate else min(vals),
         "n": len(vals),
         "failed": len(recs) - len(vals),
-        "cpu_median": statistics.median(cpus) if cpus else None,
         "sim_median": statistics.median(sims) if sims else None,
-        "wall_median": statistics.median(r["wall_s"] for r in recs),
     }
 
 
@@ -146,7 +143,7 @@ def judge(records: list[dict], row: str, tree: str) -> tuple[str, bool | None]:
     if target is None:
         return "—", None
     how, arg = target
-    if row.endswith("-cold") and how != "ratio_max" and not spec.get("cold_target"):
+    if row.endswith("-cold") and how != "ratio_max":
         return "—", None  # a time target is for the repeated (warm) run
     if s is None:
         return _target_text(how, arg), None
