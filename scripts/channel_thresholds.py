@@ -100,19 +100,19 @@ def describe(kind, name, membrane, amps):
             )
 
 
+def radau_V(membrane, t, current, *, tol: float):
+    """V (mV) of ``membrane`` on ``t`` under ``current`` (pA, interpolated), by SciPy's
+    Radau at rtol = atol = ``tol`` (steps of at most 1 ms)."""
+    drive = lambda s: np.interp(s, t, current)  # noqa: E731
+    return scipy_membrane(membrane, drive, t, rtol=tol, atol=tol, max_step_s=1e-3)["V"]
+
+
 def tutorial(membrane):
     """The authors' single-neuron tutorial: 5 s steps of 20 and 25 pA from rest."""
     for amp in (20.0, 25.0):
         t, current, V = run("AWAL", membrane, amp, step_s=5.0, tail_s=0.0)
         idx = spikes("AWA", t, V, step_s=5.0)
-        ref = scipy_membrane(
-            membrane,
-            lambda s, t=t, c=current: np.interp(s, t, c),
-            t,
-            rtol=1e-8,
-            atol=1e-8,
-            max_step_s=1e-3,
-        )["V"]
+        ref = radau_V(membrane, t, current, tol=1e-8)
         ridx = spikes("AWA", t, ref, step_s=5.0)
         print(
             f"  tutorial {amp:g} pA, 5 s: modworm {len(idx)} spike(s) at "
@@ -133,14 +133,7 @@ def accuracy(name, membrane, amp_pA, T, dt, steps_ms=(5.0, 1.0, 0.5, 0.25, 0.125
         integ = CrankNicolsonStaggered(substeps=sub)
         t, current, V = run(name, membrane, amp_pA, tail_s=T - ON_S - 1.0, dt=dt, integrator=integ)
         if ref is None:
-            ref = scipy_membrane(
-                membrane,
-                lambda s, t=t, c=current: np.interp(s, t, c),
-                t,
-                rtol=1e-9,
-                atol=1e-9,
-                max_step_s=1e-3,
-            )["V"]
+            ref = radau_V(membrane, t, current, tol=1e-9)
         out.append(f"{np.max(np.abs(V - ref)):.3g}")
     print(
         f"  accuracy {name} {amp_pA:g} pA, grid {dt * 1e3:g} ms, {T:g} s, peak "
